@@ -68,21 +68,33 @@ class UnsettledRunError(RuntimeError):
     """A run whose record is not periodic in its fit window: it diverged or never settled."""
 
 
-def settled_fit(t: np.ndarray, y: np.ndarray, omega: float, what: str):
-    """:func:`harmonic_fit`, raising UnsettledRunError unless the record is periodic."""
-    mean, amp = harmonic_fit(t, y, omega)
-    fit = mean + np.real(np.multiply.outer(np.exp(1j * omega * t), np.atleast_1d(amp)))
-    fit = fit.reshape(np.shape(y))
-    scale = np.abs(amp).max()
+def settled_fit(t: np.ndarray, y: np.ndarray, omega: float, what: str, harmonics: int = 1):
+    """:func:`harmonic_fit`, raising UnsettledRunError unless the record is periodic.
+
+    The record is fitted by its mean and the first ``harmonics`` harmonics of omega;
+    the residual is taken over the largest of their amplitudes.  Returns the mean and
+    the first harmonic, as :func:`harmonic_fit`.
+    """
+    basis = _harmonic_basis(t, omega, harmonics)
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    scale = np.abs(coef[1:]).max()
     with np.errstate(all="ignore"):
-        residual = np.sqrt(np.mean((y - fit) ** 2)) / scale
+        residual = np.sqrt(np.mean((y - basis @ coef) ** 2)) / scale
     if not (np.isfinite(residual) and residual <= SETTLED_RESIDUAL):
         raise UnsettledRunError(
             f"{what}: the record is not periodic in the fit window (rms residual "
             f"{residual:.3g} of the amplitude, limit {SETTLED_RESIDUAL}): the run diverged "
             "or has not settled"
         )
-    return mean, amp
+    return coef[0], coef[1] - 1j * coef[2]
+
+
+def _harmonic_basis(t: np.ndarray, omega: float, harmonics: int) -> np.ndarray:
+    """Columns 1, cos(k omega t), sin(k omega t) for k = 1 .. harmonics."""
+    cols = [np.ones_like(t)]
+    for k in range(1, harmonics + 1):
+        cols += [np.cos(k * omega * t), np.sin(k * omega * t)]
+    return np.column_stack(cols)
 
 
 def harmonic_fit(t: np.ndarray, y: np.ndarray, omega: float) -> tuple[np.ndarray, np.ndarray]:
@@ -90,8 +102,7 @@ def harmonic_fit(t: np.ndarray, y: np.ndarray, omega: float) -> tuple[np.ndarray
 
     y has shape (n,) or (n, m); the result has shape () or (m,).
     """
-    basis = np.column_stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)])
-    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    coef, *_ = np.linalg.lstsq(_harmonic_basis(t, omega, 1), y, rcond=None)
     return coef[0], coef[1] - 1j * coef[2]
 
 

@@ -11,9 +11,11 @@ radiated) and Phi the steady potential,
     p1 = -rho (phi_t + grad Phi . grad phi),   p_s = -rho/2 (|grad Phi|^2 - U^2),
     zeta_r = -(phi_t + grad Phi . grad phi) / g - X3 - X . grad(|grad Phi|^2 / 2) / g,
 
-t_z being the vertical component of the hull tangent at the waterline.  Its
-time average is the mean drift force.  The mean second-order potential's term
--rho grad Phi . grad phi2 (O(U a^2)) is not included, as in the paper.
+t_z being the vertical component of the hull tangent at the waterline, plus,
+beyond the paper, the mean second-order potential's term
+-rho int grad Phi . grad <phi2> n ds (:mod:`cylinder_hydro.mean_potential`), which
+eq. (13) leaves out: O(U^2 a^2), it is what the near field missed against the momentum
+flux (up to 20 % at Fn = 0.14).  Its time average is the mean drift force.
 
 Far field: the wave field on the free surface near the truncation boundaries
 is fitted by incident + reflected waves upstream and transmitted (+ a residual
@@ -40,6 +42,7 @@ from .coefficients import Case, RunSettings
 from .conditions import segment_derivative
 from .differences import derivative_matrix, fornberg_weights
 from .geometry import GridSpec
+from .mean_potential import MeanPotential
 from .model import TimeDomainModel
 from .stepper import canonical_csr, sparse_matvec_add
 from .waves import IncidentWave, PointPhasors, outgoing_wavenumbers
@@ -57,7 +60,7 @@ DRIFT_RUN = RunSettings(steps_per_period=150, periods=16, ramp_periods=4.0, fit_
 DRIFT_GRID = GridSpec(n_hull=160, n_fs_upstream=300, domain_wavelengths=5.0, n_bottom=20)
 
 #: Incident-wave derivatives the second-order force uses, in their stacked order.
-_INCIDENT_KEYS = ("t", "x", "z", "xt", "zt")
+_INCIDENT_KEYS = ("t", "x", "z", "xt", "zt", "xz")
 
 
 def drift_case(omega: float, fn: float, **kw) -> Case:
@@ -94,11 +97,13 @@ class SecondOrderForce:
     combinations of grad phi_t and the Hessian of phi that the motion term sums, at the
     waterline the elevation.  These fields are assembled once as two sparse operators,
     one on the state vector (:meth:`~cylinder_hydro.stepper.Stepper.state`), one on the
-    incident-wave values at the hull and waterline points, so that a step is one sparse
-    product on the state, one complex product for the wave and a few sums.  On a hull
-    panel grad phi = phi_s t + phi_n n, phi_s by differences along the hull; the
-    Hessian, symmetric and traceless, from H t = d(grad phi)/ds; phi_t by the scheme's
-    backward difference.
+    incident-wave values at the hull, waterline and free-surface points, so that a step
+    is one sparse product on the state, one complex product for the wave and a few sums.
+    On a hull panel grad phi = phi_s t + phi_n n, phi_s by differences along the hull;
+    the Hessian, symmetric and traceless, from H t = d(grad phi)/ds; phi_t by the
+    scheme's backward difference.  The mean potential's term is a fixed linear form in
+    its boundary data (one adjoint solve at construction), whose products of fields are
+    formed each step: its instantaneous value is not a force, its time mean is.
 
     Parameters
     ----------
@@ -150,6 +155,24 @@ class SecondOrderForce:
         dH = _hessian_gradient(model.flow, P.points, 1e-4 * hull.radius)
         quad = np.einsum("pij,pik->pjk", H, H) + np.einsum("pi,pjik->pjk", V, dH)
         self._steady = -0.5 * self.rho * np.einsum("pk,pjl->kjl", weights, quad)
+        # The mean second-order potential's force, a fixed linear form in its boundary data
+        # (mean_potential): on the free surface in G = zeta phi_x - W P2 / g through
+        # psi_z = dG/dx, on the hull in psi_n = -n . H_phi X - 1/2 X X : n . grad H.
+        fs = np.asarray(grid.free_surface)
+        fs_points = np.column_stack([grid.midpoints[fs, 0], np.zeros(len(fs))])
+        W_fs = model.flow.velocity(fs_points)[:, 0]
+        Pzz_fs = model.flow.hessian(fs_points)[:, 1, 1]
+        psi_weights = MeanPotential(grid, P).force_weights()
+        w_G = psi_weights[:, fs] @ self._dx[fs][:, fs].toarray()  # (2, n_fs), on G
+        # On the products (zeta phi_x, phi_x^2, phi_z^2, zeta q) of the free-surface fields:
+        # G = zeta phi_x - W (|grad phi|^2 / 2 + zeta q) / g.
+        w_W = w_G * (W_fs / self.g)
+        self._fs_products = np.hstack([w_G, -0.5 * w_W, -0.5 * w_W, -w_W])
+        panel = np.tile(np.arange(len(fs)), 4)
+        self._fs_pairs = tuple(np.repeat(f, len(fs)) * len(fs) + panel
+                               for f in ([0, 1, 2, 0], [1, 1, 2, 3]))
+        hull_w = psi_weights[:, model.hull_rows]  # (2, n_hull), on psi_n
+        self._psi_steady = -0.5 * np.einsum("kp,pi,pjil->kjl", hull_w, P.normals, dH)
 
         # Primitive first-order fields, as operators on the state vector
         # [phi(i), phi_n(i), phi(i-1), phi_n(i-1), ...] (2 L N columns)...
@@ -160,30 +183,36 @@ class SecondOrderForce:
         def level(m: int, which: int, cols) -> sp.csr_matrix:
             return _select(len(cols), size, 2 * m * n + which * n + np.asarray(cols))
 
-        every = np.arange(n)
-        phi0 = level(0, 0, every)
+        every, fs = np.arange(n), np.asarray(grid.free_surface)
+        phi0, phin0 = level(0, 0, every), level(0, 1, every)
         phi_t = sum(w * level(m, 0, every) for m, w in enumerate(dt1))
-        phin_t = sum(w * level(m, 1, hull_cols) for m, w in enumerate(dt1))
+        phin_t = sum(w * level(m, 1, every) for m, w in enumerate(dt1))
         t, nrm = P.tangents, P.normals
         diag = sp.diags
-        phi_s, ds_phi_t, phin = P.ds @ phi0, P.ds @ phi_t, level(0, 1, hull_cols)
+        phi_s, ds_phi_t, phin = P.ds @ phi0, P.ds @ phi_t, phin0[hull_cols]
         state = {
             "grad": [diag(t[:, i]) @ phi_s + diag(nrm[:, i]) @ phin for i in range(2)],
-            "grad_t": [diag(t[:, i]) @ ds_phi_t + diag(nrm[:, i]) @ phin_t for i in range(2)],
+            "grad_t": [diag(t[:, i]) @ ds_phi_t + diag(nrm[:, i]) @ phin_t[hull_cols]
+                       for i in range(2)],
             "wl_t": phi_t[wl], "wl_x": self._dx[wl] @ phi0,
+            "fs_t": phi_t[fs], "fs_x": self._dx[fs] @ phi0, "fs_z": phin0[fs],
+            "fs_zt": phin_t[fs], "fs_xz": self._dx[fs] @ phin0,
         }
-        # ... and on the incident values 't', 'x', 'z', 'xt', 'zt' (stacked in that order)
-        # at the hull points then the four waterline columns on z = 0.
-        n_points = n_hull + len(wl)
+        # ... and on the incident values 't', 'x', 'z', 'xt', 'zt', 'xz' (stacked in that
+        # order) at the hull points, the four waterline columns and the free-surface panels.
+        n_points = n_hull + len(wl) + len(fs)
         width = len(_INCIDENT_KEYS) * n_points
 
         def key(name: str, part: slice) -> sp.csr_matrix:
             cols = _INCIDENT_KEYS.index(name) * n_points + np.arange(n_points)[part]
             return _select(len(cols), width, cols)
 
-        h, w_part = slice(0, n_hull), slice(n_hull, None)
+        h, w_part, f_part = (slice(0, n_hull), slice(n_hull, n_hull + len(wl)),
+                             slice(n_hull + len(wl), None))
         incident = {"grad": [key("x", h), key("z", h)], "grad_t": [key("xt", h), key("zt", h)],
-                    "wl_t": key("t", w_part), "wl_x": key("x", w_part)}
+                    "wl_t": key("t", w_part), "wl_x": key("x", w_part),
+                    "fs_t": key("t", f_part), "fs_x": key("x", f_part), "fs_z": key("z", f_part),
+                    "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part)}
 
         # The fields: grad phi (2 n_hull rows), the linear waterline elevation
         # -(phi_t + W phi_x) / g (2), and sum_p n ds . grad p1 with
@@ -208,13 +237,24 @@ class SecondOrderForce:
                                     + diag(tn_nt_v[:, i]) @ b) for i in range(2)]
             motion = [sp.csr_matrix(weights[:, k]) @ grad_p1[j]
                       for k in range(2) for j in range(2)]
-            return canonical_csr(sp.vstack([gx, gz, *zeta, *motion]))
+            # On the free surface zeta, phi_x, phi_z and q = phi_zt + W phi_xz + Phi_zz phi_z,
+            # so that P2 = |grad phi|^2 / 2 + zeta q.
+            zeta_fs = -(f["fs_t"] + diag(W_fs) @ f["fs_x"]) / self.g
+            q = f["fs_zt"] + diag(W_fs) @ f["fs_xz"] + diag(Pzz_fs) @ f["fs_z"]
+            # The hull data psi_n = a (n . X) - b (t . X) weighted: [k, j] of F_k = sum_j X_j.
+            psi_hull = [sp.csr_matrix(hull_w[k] * nrm[:, j]) @ a
+                        - sp.csr_matrix(hull_w[k] * t[:, j]) @ b
+                        for k in range(2) for j in range(2)]
+            return canonical_csr(sp.vstack([gx, gz, *zeta, *motion, *psi_hull, zeta_fs,
+                                            f["fs_x"], f["fs_z"], q]))
 
         self._state_rows = rows(state)
         self._incident_rows = rows(incident)
         self._phasors = PointPhasors(
-            np.tile(np.concatenate([P.points[:, 0], grid.midpoints[wl, 0]]), len(_INCIDENT_KEYS)),
-            np.tile(np.concatenate([P.points[:, 1], np.zeros(len(wl))]), len(_INCIDENT_KEYS)),
+            np.tile(np.concatenate([P.points[:, 0], grid.midpoints[wl, 0],
+                                    grid.midpoints[fs, 0]]), len(_INCIDENT_KEYS)),
+            np.tile(np.concatenate([P.points[:, 1], np.zeros(len(wl) + len(fs))]),
+                    len(_INCIDENT_KEYS)),
             {"all": {k: np.repeat(np.eye(len(_INCIDENT_KEYS))[j], n_points)
                      for j, k in enumerate(_INCIDENT_KEYS)}},
         )
@@ -231,7 +271,7 @@ class SecondOrderForce:
                 self._field_vectors = self._incident_rows @ vectors["all"]
                 self._vectors = vectors
             c = PointPhasors.coefficients(constants, t)
-            y += (self._field_vectors @ (gain * c)).real
+            y += PointPhasors.values(self._field_vectors, gain * c)
         return y
 
     def free_surface_elevation(self, wave: IncidentWave | None, t: float) -> np.ndarray:
@@ -261,7 +301,8 @@ class SecondOrderForce:
         """Return the terms of the instantaneous second-order force [Fx, Fz] (N/m), by name.
 
         'quadratic' -rho/2 |grad phi|^2, 'motion' X . grad p1, 'steady' 1/2 X X : grad grad
-        p_s (zero at U = 0), 'waterline' the relative-elevation term.  X_dot does not
+        p_s (zero at U = 0), 'waterline' the relative-elevation term, 'mean_potential' the
+        integrand whose mean is the mean potential's force (zero at U = 0).  X_dot does not
         enter (no term needs it without rotation); it is accepted for the interface.
         ``gain`` scales the incident wave (its ramp), as in the model's forcing.
         """
@@ -272,10 +313,14 @@ class SecondOrderForce:
         quadratic = (grad * grad) @ self._quadratic_weights
         zr = y[h2 : h2 + 2] - self._wl_motion @ X
         waterline = (zr * zr) @ self._wl_weights
-        motion = y[h2 + 2 :].reshape(2, 2) @ X
+        motion = y[h2 + 2 : h2 + 6].reshape(2, 2) @ X
         steady = (self._steady @ X) @ X
+        # Mean potential: the integrand whose time mean is -rho int grad Phi . grad <phi2> n ds.
+        fs = y[h2 + 10 :]
+        mean_potential = (self._fs_products @ (fs[self._fs_pairs[0]] * fs[self._fs_pairs[1]])
+                          + y[h2 + 6 : h2 + 10].reshape(2, 2) @ X + (self._psi_steady @ X) @ X)
         return {"quadratic": quadratic, "motion": motion, "steady": steady,
-                "waterline": waterline}
+                "waterline": waterline, "mean_potential": mean_potential}
 
     def instantaneous(
         self, wave: IncidentWave | None, t: float, X: np.ndarray, X_dot: np.ndarray,
@@ -296,7 +341,8 @@ class SecondOrderForce:
             Factor on the incident wave (its ramp), 1 once ramped in.
         """
         c = self.components(wave, t, X, X_dot, gain)
-        return ((c["quadratic"] + c["motion"]) + c["steady"]) + c["waterline"]
+        return (((c["quadratic"] + c["motion"]) + c["steady"]) + c["waterline"]
+                + c["mean_potential"])
 
 
 # -- far field ----------------------------------------------------------------------------
@@ -512,6 +558,11 @@ def drift_run(case, free: bool = False, model: TimeDomainModel | None = None,
     n_up = len(model.grid.index("fs_up"))
     settled_fit(np.array(times), zetas[:, n_up - 1 : n_up + 1], case.omega_e,
                 "drift run (elevation at the waterline)")
+    # The force is quadratic in fields periodic at w_e: a mean and a 2 w_e harmonic (and a
+    # w_e one from a constant sway offset of the free body), once settled everywhere it
+    # looks (the mean potential's term sees the whole free surface).
+    settled_fit(np.array(times), np.sum(comps, axis=1), case.omega_e,
+                "drift run (second-order force)", harmonics=2)
     _, zeta_hat = harmonic_fit(np.array(times), zetas, case.omega_e)
     x = model.grid.midpoints[model.fs_rows, 0]
     spec = model.spec

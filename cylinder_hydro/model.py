@@ -202,7 +202,7 @@ class TimeDomainModel:
         if cached[0] is wave and cached[1] == t:
             return cached[2]
         vectors, constants = self._incident_phasors().bind(wave)
-        values = (vectors["all"] @ PointPhasors.coefficients(constants, t)).real
+        values = PointPhasors.values(vectors["all"], PointPhasors.coefficients(constants, t))
         n = self.grid.size
         terms = (values[:n], values[n:])
         self._wave_cache = (wave, t, terms)

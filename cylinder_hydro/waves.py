@@ -366,8 +366,19 @@ class PointPhasors:
         amp, w, psi = constants
         return amp * np.exp(-1j * (w * t + psi))
 
+    @staticmethod
+    def values(V: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """Re(V . c): the values of a combination's V for coefficients c.
+
+        One BLAS product. With several waves and a thousand rows a multithreaded BLAS
+        starts threads for it, which can wait milliseconds for a busy core (the
+        estimator's decomposition worker): latency-bound callers run BLAS on one
+        thread, as the wave-load node does.
+        """
+        return (V @ c).real
+
     def __call__(self, wave: IncidentWave, t: float) -> dict[str, np.ndarray]:
         """Each combination's values (n_points,) of ``wave`` at time t (s)."""
         vectors, constants = self.bind(wave)
         c = self.coefficients(constants, t)
-        return {name: (V @ c).real for name, V in vectors.items()}
+        return {name: self.values(V, c) for name, V in vectors.items()}

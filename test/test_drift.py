@@ -146,22 +146,33 @@ def test_near_field_equals_momentum_flux_with_current(fn, free):
     assert res.mean_force[0] == pytest.approx(res.far_field, rel=0.05)
 
 
+def test_mean_potential_closes_the_near_far_gap_at_fn_0_14():
+    # Eq. (13) alone is 16 % below the momentum flux here (measured 0.840); with the mean
+    # second-order potential's term 0.995 (docs/drift.md, sections 2 and 9).
+    res = _drift(1.0, 0.14, False)
+    without = res.mean_force[0] - res.components["mean_potential"][0]
+    assert without < 0.9 * res.far_field
+    assert res.mean_force[0] == pytest.approx(res.far_field, rel=0.02)
+
+
+#: Measured misses (docs/drift.md, sections 5 and 9), each with its reason.
 CURRENT_FAILURES = {
-    (0.105, 0.8, False), (0.105, 1.0, False), (0.105, 1.0, True), (0.105, 1.2, False),
-    (0.105, 1.2, True),
-    (0.14, 0.5, False), (0.14, 0.8, False), (0.14, 0.8, True), (0.14, 1.0, False),
-    (0.14, 1.0, True), (0.14, 1.2, False), (0.14, 1.2, True),
+    (0.14, 0.8, True): "free body, near/far 0.931, moves with nothing tried",
+    (0.14, 1.0, True): "free body, near/far 1.053; 1.013 in a 7-wavelength domain",
+    (0.105, 1.5, False): "tau = 0.18: near/far 1.154; the far field's waves carry 76 % "
+                         "of the wave action the body takes",
+    (0.105, 1.5, True): "tau = 0.18: near/far 1.133, the far field's action balance 0.76",
 }
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("fn", "omega", "free"), [
     pytest.param(fn, w, free, marks=pytest.mark.xfail(
-        strict=True, reason="measured 5-20 % apart for tau >~ 0.09, growing as tau^2: near "
-        "and far field agree to first order in tau only (docs/drift.md, section 9)"))
+        strict=True, reason=CURRENT_FAILURES[(fn, w, free)]))
     if (fn, w, free) in CURRENT_FAILURES else pytest.param(fn, w, free)
-    for fn in (-0.035, 0.035, 0.07, 0.105, 0.14) for w in (0.5, 0.8, 1.0, 1.2)
+    for fn in (-0.035, 0.035, 0.07, 0.105, 0.14) for w in (0.5, 0.8, 1.0, 1.2, 1.5)
     for free in (False, True)
+    if (fn, w) != (0.14, 1.5)  # tau = 0.254: no upstream wave
 ])
 def test_near_field_vs_momentum_flux_current_sweep(fn, omega, free):
     res = _drift(omega, fn, free)
@@ -189,9 +200,15 @@ def test_restrained_near_field_follows_aranha():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fn", [-0.035, 0.035, 0.07])
-@pytest.mark.parametrize("omega", [0.5, 0.8, 1.0, 1.2])
+@pytest.mark.parametrize(("fn", "omega"), [
+    pytest.param(fn, w, marks=pytest.mark.xfail(
+        strict=True, reason="measured 4.3 % above at tau = 0.091: the formula is first "
+        "order in tau (docs/drift.md, section 6)"))
+    if (fn, w) == (0.07, 1.2) else pytest.param(fn, w)
+    for fn in (-0.035, 0.035, 0.07) for w in (0.5, 0.8, 1.0, 1.2)
+])
 def test_restrained_near_field_follows_aranha_to_fn_0_07(fn, omega):
     # Aranha's weak-current formula, deep water, body heading into the waves relative to
-    # the water (docs/drift.md, sections 6 and 9): measured within 1.4 % here.
+    # the water (docs/drift.md, sections 6 and 9): measured within 1.5 % here but at
+    # (0.07, 1.2).
     assert _drift(omega, fn, False).mean_force[0] == pytest.approx(_aranha(omega, fn), rel=0.02)

@@ -14,6 +14,7 @@ import scipy.linalg as la
 from cylinder_hydro.coefficients import Case, ramp
 from cylinder_hydro.differences import fornberg_weights
 from cylinder_hydro.drift import SecondOrderForce
+from cylinder_hydro.mean_potential import MeanPotential
 from cylinder_hydro.model import TimeDomainModel
 from cylinder_hydro.waves import IncidentWave, PointPhasors
 
@@ -187,6 +188,25 @@ def _plain_second_order_force(force, model, wave, t, X):
         zr.append(zeta - X[1] - X @ (2 * Q[0] - Q[1]) / g)
     n_wl = -np.array([[-c, -model.spec.hull.centre_z], [c, -model.spec.hull.centre_z]])
     terms["waterline"] = 0.5 * rho * g * np.array(zr) ** 2 @ (n_wl / c)
+    # Mean potential: its boundary data from the fields, solved (no adjoint weights).
+    fs = model.grid.free_surface
+    x = model.grid.midpoints[fs, 0]
+    df = wave.derivatives(x, 0 * x, t)
+    pts = np.column_stack([x, 0 * x])
+    W, Pzz = model.flow.velocity(pts)[:, 0], model.flow.hessian(pts)[:, 1, 1]
+    px = (force._dx @ st.phi[0])[fs] + df["x"]
+    pz = st.phin[0, fs] + df["z"]
+    pzt = np.tensordot(dt1, st.phin[: len(dt1), fs], axes=1) + df["zt"]
+    pxz = (force._dx @ st.phin[0])[fs] + df["xz"]
+    zeta = -(phi_t[fs] + df["t"] + W * px) / g
+    G = np.zeros(model.grid.size)
+    G[fs] = zeta * px - W / g * (0.5 * (px**2 + pz**2) + zeta * (pzt + W * pxz + Pzz * pz))
+    flux = np.zeros(model.grid.size)
+    flux[fs] = (force._dx @ G)[fs]
+    flux[rows] = -(np.einsum("pi,pij,pj->p", n_hat, hess, np.tile(X, (len(rows), 1)))
+                   + 0.5 * np.einsum("pi,pik,k->p", n_hat, dH, X))
+    mp = MeanPotential(model.grid, P)
+    terms["mean_potential"] = mp.force(mp.solve(flux[mp.neumann])[0])
     return terms
 
 
@@ -210,10 +230,11 @@ def test_second_order_force_matches_the_plain_formulas(case, models):
     for key in want:
         # The steady term's derivative of the Hessian is taken along x and z, not along
         # X: the two central differences agree to O(h^2), h = 1e-4 R.
-        rtol = 1e-6 if key == "steady" else 1e-10
+        rtol = 1e-6 if key in ("steady", "mean_potential") else 1e-10
         np.testing.assert_allclose(got[key], want[key], rtol=rtol,
                                    atol=rtol * np.abs(want[key]).max())
     assert np.abs(want["steady"]).max() > 0.0  # U != 0: the steady term is exercised
+    assert np.abs(want["mean_potential"]).max() > 0.0
 
 
 def test_model_rejects_unknown_step_path(case):

@@ -46,6 +46,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
+from threadpoolctl import threadpool_limits
 
 from cylinder_hydro.loads import EstimatorConfig, StepOutput, WaveLoadEstimator, finite_pair
 from cylinder_hydro.ros import spin
@@ -364,7 +365,11 @@ def main(argv: list[str] | None = None) -> int:
     int
         Exit status: 0 after a clean shutdown, 1 if the node could not start.
     """
-    return spin.run(NODE_NAME, WaveLoadNode, build_parser(), argv)
+    # Every product of a step is small and latency-bound: BLAS threads would only wake
+    # up, and wait for the core the decomposition worker holds (ms-long steps with six
+    # tones, docs/benchmarks.md).
+    with threadpool_limits(limits=1, user_api="blas"):
+        return spin.run(NODE_NAME, WaveLoadNode, build_parser(), argv)
 
 
 if __name__ == "__main__":
