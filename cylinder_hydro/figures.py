@@ -158,3 +158,63 @@ def drift_figures(
         title = f"Fig. {number}: {title}" + (" (dashed: far field)" if comp == 0 else "")
         paths.append(_save(fig, ax, title, ylabel, out / f"{stem}.png"))
     return paths
+
+
+#: Frequencies w0 sqrt(R/g) of the near/far figure.
+NEAR_FAR_OMEGA = (0.8, 1.0, 1.2)
+
+
+def _near_far_point(case: Case):
+    """(Fn, w0, near, eq. (13) alone, far) over rho g a^2 of a restrained run, or None."""
+    from .drift import drift_run
+
+    try:
+        res = drift_run(case)
+    except UnsettledRunError as exc:
+        print(f"left out {_label(case)}: {exc}", file=sys.stderr)
+        return None
+    r, g, scale = case.hull.radius, case.g, case.rho * case.g
+    near = res.mean_force[0] / scale
+    return (case.current / np.sqrt(g * r), case.omega0 * np.sqrt(r / g), near,
+            near - res.components["mean_potential"][0] / scale, res.far_field / scale)
+
+
+def near_far_figure(out: str | Path, jobs: int = 0) -> Path:
+    """Write the restrained drift against Fn: near field, eq. (13) alone, momentum flux.
+
+    For the frequencies of :data:`NEAR_FAR_OMEGA` and the Fn of :data:`PAPER_FN`
+    (docs/drift.md, sections 2a and 9): the gap between eq. (13) and the flux, and the
+    mean second-order potential's share that closes it.  Returns the path.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .drift import drift_case
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = [drift_case(w, fn) for w in NEAR_FAR_OMEGA for fn in PAPER_FN]
+    points = [p for p in run_all(_near_far_point, cases, jobs=jobs, label=_label)
+              if p is not None]
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for i, w in enumerate(NEAR_FAR_OMEGA):
+        sel = sorted(p for p in points if np.isclose(p[1], w))
+        fn = [p[0] for p in sel]
+        (line,) = ax.plot(fn, [p[2] for p in sel], "o-",
+                          label=rf"$\omega_0\sqrt{{R/g}}$ = {w:g}: near field")
+        ax.plot(fn, [p[3] for p in sel], ":", color=line.get_color(),
+                label="eq. (13) alone" if i == 0 else None)
+        ax.plot(fn, [p[4] for p in sel], "--", color=line.get_color(), lw=0.9,
+                label="momentum flux" if i == 0 else None)
+    ax.set_xlabel("Fn")
+    ax.set_ylabel(r"$\bar F_x/(\rho g a^2)$")
+    ax.set_title("Drift force, restrained body: near and far field")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=1)
+    fig.tight_layout()
+    path = out / "drift_near_far_current.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
