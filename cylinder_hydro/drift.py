@@ -183,7 +183,7 @@ class SecondOrderForce:
         def level(m: int, which: int, cols) -> sp.csr_matrix:
             return _select(len(cols), size, 2 * m * n + which * n + np.asarray(cols))
 
-        every, fs = np.arange(n), np.asarray(grid.free_surface)
+        every = np.arange(n)
         phi0, phin0 = level(0, 0, every), level(0, 1, every)
         phi_t = sum(w * level(m, 0, every) for m, w in enumerate(dt1))
         phin_t = sum(w * level(m, 1, every) for m, w in enumerate(dt1))
@@ -215,8 +215,10 @@ class SecondOrderForce:
                     "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part)}
 
         # The fields: grad phi (2 n_hull rows), the linear waterline elevation
-        # -(phi_t + W phi_x) / g (2), and sum_p n ds . grad p1 with
-        # grad p1 = -rho (grad phi_t + H_s grad phi + H_phi V) (4, [k, j] of F_k = sum_j X_j).
+        # -(phi_t + W phi_x) / g (2), sum_p n ds . grad p1 with
+        # grad p1 = -rho (grad phi_t + H_s grad phi + H_phi V) (4, [k, j] of F_k = sum_j X_j),
+        # the mean potential's hull data, weighted (4, the same [k, j]), and on the free
+        # surface zeta, phi_x, phi_z, q (4 n_fs).
         tt_nn = np.einsum("pi,pj->pij", t, t) - np.einsum("pi,pj->pij", nrm, nrm)
         tn = np.einsum("pi,pj->pij", t, nrm)
         tt_nn_v = np.einsum("pij,pj->pi", tt_nn, V)

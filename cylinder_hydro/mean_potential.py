@@ -2,9 +2,11 @@
 
 The mean (time-averaged) second-order potential psi = <phi2> is steady, so it enters
 the mean pressure only through -rho grad Phi . grad psi.  The paper's eq. (13)
-leaves it out; with psi = O(1) and grad Phi = O(U) its force is O(U a^2), and at
-O(U^2 a^2) it is what the near field missed against the momentum flux
-(docs/drift.md, sections 2 and 9).  To O(U) in psi (O(U^2) in the force) its
+leaves it out.  With psi = O(1) and grad Phi = O(U) its force is formally O(U a^2);
+the O(U) part is small (for the restrained body the far-field Stokes transports it
+responds to balance, by energy conservation, at U = 0), and the O(U^2 a^2) part is
+what the near field missed against the momentum flux (docs/drift.md, sections 2a
+and 9).  To O(U) in psi (O(U^2) in the force) its
 boundary-value problem is, derived in docs/drift.md from the exact free-surface
 conditions about the double body (W = Phi_x on z = 0, Phi_zz = -Phi_xx there):
 
