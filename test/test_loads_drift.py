@@ -14,7 +14,11 @@ from cylinder_hydro.drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_run
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
 
 
-@pytest.mark.parametrize(("fn", "body"), [(0.0, "fixed"), (0.07, "fixed"), (0.0, "free")])
+# Fn = 0.14: the mean second-order potential is 16 % of the drift there, and it reads
+# the free surface that the estimator's damping zones change far out (measured
+# node/offline 1.009 in Fx, 2.8 % of the larger component in Fz).
+@pytest.mark.parametrize(("fn", "body"), [(0.0, "fixed"), (0.07, "fixed"), (0.14, "fixed"),
+                                          (0.0, "free")])
 def test_estimator_drift_matches_the_offline_drift(fn, body):
     case = drift_case(1.0, fn)
     reference = drift_run(case, free=body == "free").mean_force
