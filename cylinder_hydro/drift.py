@@ -11,15 +11,18 @@ radiated) and Phi the steady potential,
     p1 = -rho (phi_t + grad Phi . grad phi),   p_s = -rho/2 (|grad Phi|^2 - U^2),
     zeta_r = -(phi_t + grad Phi . grad phi) / g - X3 - X . grad(|grad Phi|^2 / 2) / g,
 
-t_z being the vertical component of the hull tangent at the waterline, plus,
-beyond the paper, the mean second-order potential's term
--rho int grad Phi . grad <phi2> n ds (:mod:`cylinder_hydro.mean_potential`), which
-eq. (13) leaves out: O(U^2 a^2), it is what the near field missed against the momentum
-flux (up to 20 % at Fn = 0.14).  Its time average is the mean drift force.
+t_z being the vertical component of the hull tangent at the waterline, plus two
+O(U^2 a^2) terms beyond the paper that make it consistent to O(U^2) (docs/drift.md,
+section 2): the mean second-order potential's -rho int grad Phi . grad <phi2> n ds
+(:mod:`cylinder_hydro.mean_potential`; up to 20 % of the drift at Fn = 0.14) and the
+strip up to the steady set-up zeta0 at the waterline,
+zeta0 (<p2> + <zeta_r dp1/dz>) n / |t_z| per waterline.  Its time average is the mean
+drift force.
 
-Far field: the wave field on the free surface near the truncation boundaries
-is fitted by incident + reflected waves upstream and transmitted (+ a residual
-reflected from the right boundary) downstream.  The mean momentum flux through
+Far field: the scattered wave on the free surface is fitted by one outgoing wave on
+each side, and its amplitude carried by wave action from the local double-body current
+of the fit window to the uniform stream (:func:`action_amplitude`).  The mean
+momentum flux through
 a vertical plane, to second order and with the mean mass flux eliminated, is
 
     M = 1/2 rho g <zeta^2> + rho U <phi_x zeta>|_{z=0} + 1/2 rho int <phi_x^2 - phi_z^2> dz,
@@ -32,7 +35,7 @@ is M(upstream) - M(downstream); at U = 0 it is 1/2 rho g a^2 |R|^2.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -172,6 +175,13 @@ class SecondOrderForce:
         self._fs_pairs = tuple(np.repeat(f, len(fs)) * len(fs) + panel
                                for f in ([0, 1, 2, 0], [1, 1, 2, 3]))
         hull_w = psi_weights[:, model.hull_rows]  # (2, n_hull), on psi_n
+        # The steady set-up zeta0 = (U^2 - |grad Phi|^2) / (2 g) at the waterline: the strip
+        # up to it adds zeta0 (<p2> + <zeta_r dp1/dz>) n / |t_z|, with p2 = -rho |grad phi|^2
+        # / 2 and dp1/dz = -rho q there, extrapolated from the two panels next to the hull.
+        zeta0 = (spec.current**2 - np.sum(wl_W**2, axis=1)) / (2.0 * self.g)
+        self._setup_weights = (zeta0[:, None] * wl_factor) * self.rho  # (2 waterlines, 2)
+        self._wl_fs = np.array([np.flatnonzero(fs == i)[0] for i in wl]).reshape(2, 2)
+        self._wl_extrapolation = np.array(wl_w)  # (2 waterlines, 2 panels)
         self._psi_steady = -0.5 * np.einsum("kp,pi,pjil->kjl", hull_w, P.normals, dH)
 
         # Primitive first-order fields, as operators on the state vector
@@ -304,7 +314,8 @@ class SecondOrderForce:
 
         'quadratic' -rho/2 |grad phi|^2, 'motion' X . grad p1, 'steady' 1/2 X X : grad grad
         p_s (zero at U = 0), 'waterline' the relative-elevation term, 'mean_potential' the
-        integrand whose mean is the mean potential's force (zero at U = 0).  X_dot does not
+        integrand whose mean is the mean potential's force (zero at U = 0), 'setup' the
+        strip up to the steady set-up at the waterline (zero at U = 0).  X_dot does not
         enter (no term needs it without rotation); it is accepted for the interface.
         ``gain`` scales the incident wave (its ramp), as in the model's forcing.
         """
@@ -321,8 +332,11 @@ class SecondOrderForce:
         fs = y[h2 + 10 :]
         mean_potential = (self._fs_products @ (fs[self._fs_pairs[0]] * fs[self._fs_pairs[1]])
                           + y[h2 + 6 : h2 + 10].reshape(2, 2) @ X + (self._psi_steady @ X) @ X)
+        _, px, pz, q = (np.sum(f[self._wl_fs] * self._wl_extrapolation, axis=1)
+                        for f in fs.reshape(4, -1))
+        setup = (-(0.5 * (px * px + pz * pz) + zr * q)) @ self._setup_weights
         return {"quadratic": quadratic, "motion": motion, "steady": steady,
-                "waterline": waterline, "mean_potential": mean_potential}
+                "waterline": waterline, "mean_potential": mean_potential, "setup": setup}
 
     def instantaneous(
         self, wave: IncidentWave | None, t: float, X: np.ndarray, X_dot: np.ndarray,
@@ -343,8 +357,8 @@ class SecondOrderForce:
             Factor on the incident wave (its ramp), 1 once ramped in.
         """
         c = self.components(wave, t, X, X_dot, gain)
-        return (((c["quadratic"] + c["motion"]) + c["steady"]) + c["waterline"]
-                + c["mean_potential"])
+        return ((((c["quadratic"] + c["motion"]) + c["steady"]) + c["waterline"]
+                 + c["mean_potential"]) + c["setup"])
 
 
 # -- far field ----------------------------------------------------------------------------
@@ -447,6 +461,36 @@ def fit_wave_field(
     return WaveFieldFit(
         complex(reflection), complex(transmission), -k_up, k_down, float(np.hypot(m_up, m_down)),
     )
+
+
+def action_amplitude(W: np.ndarray, omega_e: float, current: float, g: float,
+                     side: int) -> np.ndarray:
+    """Amplitude of an outgoing wave in the local current W over its amplitude in U.
+
+    Wave action is conserved along a slowly varying current (WKB): |b|^2 (c_g + s W) /
+    sigma is the same at every x, sigma = w - s k W the intrinsic frequency, k the
+    longer root of the local dispersion relation, s = ``side`` (-1 the upstream wave,
+    moving to -x; +1 the downstream one).  Near the body the double-body speed W(x)
+    on z = 0 is below U, and the fit windows lie where it is still 1-12 % below it
+    at the higher tau (docs/drift.md, section 3).
+
+    Parameters
+    ----------
+    W : np.ndarray
+        Local current (m/s) at the points.
+    omega_e, current, g : float
+        Encounter frequency (rad/s), U (m/s), gravity (m/s^2).
+    side : int
+        -1 or +1.
+    """
+    pick = 0 if side < 0 else 1
+
+    def flux(w):
+        k = np.array([outgoing_wavenumbers(omega_e, float(v), g)[pick] for v in np.atleast_1d(w)])
+        sigma = omega_e - side * k * w
+        return (g / (2.0 * sigma) + side * w) / sigma
+
+    return np.sqrt(flux(current) / flux(np.asarray(W, float)))
 
 
 def fit_windows(model: TimeDomainModel, near: float = 0.75, far: float = 2.5):
@@ -570,8 +614,16 @@ def drift_run(case, free: bool = False, model: TimeDomainModel | None = None,
     spec = model.spec
     k_up, _ = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
     k_in = float(wave.k[0])
-    fit = fit_wave_field(x, zeta_hat, fit_windows(model), amplitude, spec.hull.half_beam,
-                         k_in, k_up)
+    windows = fit_windows(model)
+    fit = fit_wave_field(x, zeta_hat, windows, amplitude, spec.hull.half_beam, k_in, k_up)
+    # The waves as they are in the uniform stream, by wave action from the local current
+    # in each window (the window mean of the amplitude ratio: the fit is a window mean).
+    W = model.flow.velocity(np.column_stack([x, np.zeros_like(x)]))[:, 0]
+    ratio = [np.mean(action_amplitude(W[(x >= lo) & (x <= hi)], spec.omega_e, spec.current,
+                                      spec.g, side))
+             for (lo, hi), side in zip(windows, (-1, 1), strict=True)]
+    fit = replace(fit, reflection=fit.reflection / ratio[0],
+                  transmission=fit.transmission / ratio[1])
     far = far_field_drift(fit, k_in, k_up, case.omega_e, case.current, case.rho, case.g)
     return DriftResult(mean_comps.sum(axis=0), components, far, fit, rao, motion / amplitude)
 

@@ -175,16 +175,17 @@ def _near_far_point(case: Case):
         return None
     r, g, scale = case.hull.radius, case.g, case.rho * case.g
     near = res.mean_force[0] / scale
+    beyond = res.components["mean_potential"][0] + res.components["setup"][0]
     return (case.current / np.sqrt(g * r), case.omega0 * np.sqrt(r / g), near,
-            near - res.components["mean_potential"][0] / scale, res.far_field / scale)
+            near - beyond / scale, res.far_field / scale)
 
 
 def near_far_figure(out: str | Path, jobs: int = 0) -> Path:
     """Write the restrained drift against Fn: near field, eq. (13) alone, momentum flux.
 
     For the frequencies of :data:`NEAR_FAR_OMEGA` and the Fn of :data:`PAPER_FN`
-    (docs/drift.md, sections 2a and 9): the gap between eq. (13) and the flux, and the
-    mean second-order potential's share that closes it.  Returns the path.
+    (docs/drift.md, sections 2, 2a and 9): the gap between eq. (13) and the flux, and
+    the two O(U^2) terms (mean potential, set-up strip) that close it.  Returns the path.
     """
     import matplotlib
 

@@ -188,6 +188,26 @@ def _plain_second_order_force(force, model, wave, t, X):
         zr.append(zeta - X[1] - X @ (2 * Q[0] - Q[1]) / g)
     n_wl = -np.array([[-c, -model.spec.hull.centre_z], [c, -model.spec.hull.centre_z]])
     terms["waterline"] = 0.5 * rho * g * np.array(zr) ** 2 @ (n_wl / c)
+    # The set-up strip: zeta0 (-rho |grad phi|^2 / 2 - rho zeta_r q) at each waterline.
+    setup = []
+    for (side, sign), z_r in zip(((model.grid.index("fs_up")[-2:], -1.0),
+                                  (model.grid.index("fs_down")[:2], 1.0)), zr, strict=True):
+        xs = model.grid.midpoints[side, 0]
+        w = fornberg_weights(sign * c, xs, 0)
+        dw = wave.derivatives(xs, 0 * xs, t)
+        pts = np.column_stack([xs, 0 * xs])
+        Wx, Pzz = model.flow.velocity(pts)[:, 0], model.flow.hessian(pts)[:, 1, 1]
+        px = w @ ((force._dx @ st.phi[0])[side] + dw["x"])
+        pz = w @ (st.phin[0, side] + dw["z"])
+        q = w @ (np.tensordot(dt1, st.phin[: len(dt1), side], axes=1) + dw["zt"]
+                 + Wx * ((force._dx @ st.phin[0])[side] + dw["xz"]) + Pzz * (st.phin[0, side]
+                                                                           + dw["z"]))
+        V = []
+        for delta in (0.01 * c, 0.02 * c):
+            V.append(model.flow.velocity(np.array([[sign * (c + delta), 0.0]]))[0])
+        zeta0 = (model.spec.current**2 - np.sum((2 * V[0] - V[1]) ** 2)) / (2 * g)
+        setup.append(zeta0 * rho * -(0.5 * (px**2 + pz**2) + z_r * q))
+    terms["setup"] = np.array(setup) @ (n_wl / c)
     # Mean potential: its boundary data from the fields, solved (no adjoint weights).
     fs = model.grid.free_surface
     x = model.grid.midpoints[fs, 0]
