@@ -180,8 +180,11 @@ class SecondOrderForce:
         # / 2 and dp1/dz = -rho q there, extrapolated from the two panels next to the hull.
         zeta0 = (spec.current**2 - np.sum(wl_W**2, axis=1)) / (2.0 * self.g)
         self._setup_weights = (zeta0[:, None] * wl_factor) * self.rho  # (2 waterlines, 2)
-        self._wl_fs = np.array([np.flatnonzero(fs == i)[0] for i in wl]).reshape(2, 2)
-        self._wl_extrapolation = np.array(wl_w)  # (2 waterlines, 2 panels)
+        # phi_x, phi_z, q on the two panels next to each waterline, as indices into the
+        # free-surface block [zeta, phi_x, phi_z, q] and their extrapolation weights.
+        at = np.array([np.flatnonzero(fs == i)[0] for i in wl])
+        self._setup_rows = (np.arange(1, 4)[:, None] * len(fs) + at).ravel()
+        self._setup_extrapolation = np.tile(np.concatenate(wl_w), 3)
         self._psi_steady = -0.5 * np.einsum("kp,pi,pjil->kjl", hull_w, P.normals, dH)
 
         # Primitive first-order fields, as operators on the state vector
@@ -332,8 +335,7 @@ class SecondOrderForce:
         fs = y[h2 + 10 :]
         mean_potential = (self._fs_products @ (fs[self._fs_pairs[0]] * fs[self._fs_pairs[1]])
                           + y[h2 + 6 : h2 + 10].reshape(2, 2) @ X + (self._psi_steady @ X) @ X)
-        _, px, pz, q = (np.sum(f[self._wl_fs] * self._wl_extrapolation, axis=1)
-                        for f in fs.reshape(4, -1))
+        px, pz, q = (fs[self._setup_rows] * self._setup_extrapolation).reshape(3, 2, 2).sum(-1)
         setup = (-(0.5 * (px * px + pz * pz) + zr * q)) @ self._setup_weights
         return {"quadratic": quadratic, "motion": motion, "steady": steady,
                 "waterline": waterline, "mean_potential": mean_potential, "setup": setup}
