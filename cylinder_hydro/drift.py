@@ -164,8 +164,9 @@ class SecondOrderForce:
         fs = np.asarray(grid.free_surface)
         fs_points = np.column_stack([grid.midpoints[fs, 0], np.zeros(len(fs))])
         W_fs = model.flow.velocity(fs_points)[:, 0]
+        self.fs_current = W_fs
         Pzz_fs = model.flow.hessian(fs_points)[:, 1, 1]
-        psi_weights = MeanPotential(grid, P).force_weights()
+        psi_weights = MeanPotential(grid, P, model.influence).force_weights()
         w_G = psi_weights[:, fs] @ self._dx[fs][:, fs].toarray()  # (2, n_fs), on G
         # On the products (zeta phi_x, phi_x^2, phi_z^2, zeta q) of the free-surface fields:
         # G = zeta phi_x - W (|grad phi|^2 / 2 + zeta q) / g.
@@ -289,23 +290,14 @@ class SecondOrderForce:
             y += PointPhasors.values(self._field_vectors, gain * c)
         return y
 
-    def free_surface_elevation(self, wave: IncidentWave | None, t: float) -> np.ndarray:
-        """Linear elevation -(phi_t + W phi_x) / g (m) on all free-surface panels.
+    def free_surface_elevation(self) -> np.ndarray:
+        """Linear elevation -(phi_t + W phi_x) / g (m) of the model's potential alone.
 
-        Of the total field (incident included) or, with ``wave`` None, of the model's
-        potential alone; in the order of ``model.fs_rows``.
+        On all free-surface panels, in the order of ``model.fs_rows``, at the newest step.
         """
-        st, m = self.model.stepper, self.model
-        rows = m.fs_rows
-        x = m.grid.midpoints[rows, 0]
-        phi_t = st.time_derivative(rows)
+        st, rows = self.model.stepper, self.model.fs_rows
         phi_x = (self._dx @ st.phi[0])[rows]
-        if wave is not None:
-            d = wave.derivatives(x, np.zeros_like(x), t)
-            phi_t = phi_t + d["t"]
-            phi_x = phi_x + d["x"]
-        W = m.flow.velocity(np.column_stack([x, np.zeros_like(x)]))[:, 0]
-        return -(phi_t + W * phi_x) / self.g
+        return -(st.time_derivative(rows) + self.fs_current * phi_x) / self.g
 
     # -- the force ------------------------------------------------------------------------
 
@@ -590,7 +582,7 @@ def drift_run(case, free: bool = False, model: TimeDomainModel | None = None,
         if model.stepper.index > n_steps - n_fit:
             c = force.components(wave, t, X, X_dot)
             comps.append(np.array([c[k] for k in sorted(c)]))
-            zetas.append(force.free_surface_elevation(None, t))
+            zetas.append(force.free_surface_elevation())
             times.append(t)
 
     with np.errstate(all="ignore"):  # a diverging run is reported by settled_fit below
@@ -600,18 +592,18 @@ def drift_run(case, free: bool = False, model: TimeDomainModel | None = None,
     names = sorted(force.components(wave, 0.0, np.zeros(2), np.zeros(2)))
     mean_comps = np.mean(comps, axis=0) / amplitude**2
     components = {k: mean_comps[i] for i, k in enumerate(names)}
-    zetas = np.array(zetas)
+    zetas, times = np.array(zetas), np.array(times)
     # Periodic next to the body once settled; far out the front of the waves may still
     # be passing at low frequency, so only the two waterline panels are checked.
     n_up = len(model.grid.index("fs_up"))
-    settled_fit(np.array(times), zetas[:, n_up - 1 : n_up + 1], case.omega_e,
+    settled_fit(times, zetas[:, n_up - 1 : n_up + 1], case.omega_e,
                 "drift run (elevation at the waterline)")
     # The force is quadratic in fields periodic at w_e: a mean and a 2 w_e harmonic (and a
     # w_e one from a constant sway offset of the free body), once settled everywhere it
     # looks (the mean potential's term sees the whole free surface).
-    settled_fit(np.array(times), np.sum(comps, axis=1), case.omega_e,
+    settled_fit(times, np.sum(comps, axis=1), case.omega_e,
                 "drift run (second-order force)", harmonics=2)
-    _, zeta_hat = harmonic_fit(np.array(times), zetas, case.omega_e)
+    _, zeta_hat = harmonic_fit(times, zetas, case.omega_e)
     x = model.grid.midpoints[model.fs_rows, 0]
     spec = model.spec
     k_up, _ = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
@@ -620,7 +612,7 @@ def drift_run(case, free: bool = False, model: TimeDomainModel | None = None,
     fit = fit_wave_field(x, zeta_hat, windows, amplitude, spec.hull.half_beam, k_in, k_up)
     # The waves as they are in the uniform stream, by wave action from the local current
     # in each window (the window mean of the amplitude ratio: the fit is a window mean).
-    W = model.flow.velocity(np.column_stack([x, np.zeros_like(x)]))[:, 0]
+    W = force.fs_current
     ratio = [np.mean(action_amplitude(W[(x >= lo) & (x <= hi)], spec.omega_e, spec.current,
                                       spec.g, side))
              for (lo, hi), side in zip(windows, (-1, 1), strict=True)]

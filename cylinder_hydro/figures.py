@@ -8,6 +8,7 @@ Points where tau = U w / g reaches 1/4 lie outside the theory and are left out.
 from __future__ import annotations
 
 import sys
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -49,11 +50,12 @@ def _label(case: Case) -> str:
     return f"Fn={case.current / np.sqrt(g * r):+.3f} w0={case.omega0 * np.sqrt(r / g):.3f}"
 
 
-def _save(fig, ax, title: str, ylabel: str, path: Path) -> Path:
-    """Label a figure against w0 sqrt(R/g), write it as PNG to ``path`` and close it."""
+def _save(fig, ax, title: str, ylabel: str, path: Path,
+          xlabel: str = r"$\omega_0\sqrt{R/g}$") -> Path:
+    """Label a figure (against w0 sqrt(R/g) by default), write it as PNG and close it."""
     import matplotlib.pyplot as plt
 
-    ax.set_xlabel(r"$\omega_0\sqrt{R/g}$")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
@@ -64,23 +66,17 @@ def _save(fig, ax, title: str, ylabel: str, path: Path) -> Path:
     return path
 
 
-def _solve_or_skip(case: Case):
-    """solve_case, or None (said on stderr) for a case whose run does not settle."""
+def _or_skip(func, item):
+    """func(item), or None (said on stderr) for a case whose run does not settle.
+
+    ``item`` is a Case or a tuple that starts with one; with ``functools.partial`` this
+    is what the sweep's pool maps.
+    """
     try:
-        return solve_case(case)
+        return func(item)
     except UnsettledRunError as exc:
+        case = item[0] if isinstance(item, tuple) else item
         print(f"left out {_label(case)}: {exc}", file=sys.stderr)
-        return None
-
-
-def _drift_or_skip(item):
-    """drift_item, or None (said on stderr) for a case whose run does not settle."""
-    from .drift import drift_item
-
-    try:
-        return drift_item(item)
-    except UnsettledRunError as exc:
-        print(f"left out {_label(item[0])}: {exc}", file=sys.stderr)
         return None
 
 
@@ -93,7 +89,8 @@ def coefficient_figures(out: str | Path, points: int = 25, jobs: int = 0) -> lis
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results = [r for r in run_all(_solve_or_skip, paper_cases(points), jobs=jobs, label=_label)
+    results = [r for r in run_all(partial(_or_skip, solve_case), paper_cases(points),
+                                  jobs=jobs, label=_label)
                if r is not None]
     paths = []
     for number, stem, title, kind, i, j in COEFFICIENT_FIGURES:
@@ -130,12 +127,12 @@ def drift_figures(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .drift import DRIFT_GRID, DRIFT_RUN
+    from .drift import DRIFT_GRID, DRIFT_RUN, drift_item
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = paper_cases(points, w_min=0.4, grid=DRIFT_GRID, run=DRIFT_RUN)
-    results = run_all(_drift_or_skip, [(c, free) for c in cases], jobs=jobs,
+    results = run_all(partial(_or_skip, drift_item), [(c, free) for c in cases], jobs=jobs,
                       label=lambda item: _label(item[0]))
     pairs = [(c, r) for c, r in zip(cases, results, strict=True) if r is not None]
     body = "free" if free else "restrained"
@@ -165,14 +162,10 @@ NEAR_FAR_OMEGA = (0.8, 1.0, 1.2)
 
 
 def _near_far_point(case: Case):
-    """(Fn, w0, near, eq. (13) alone, far) over rho g a^2 of a restrained run, or None."""
+    """(Fn, w0, near, eq. (13) alone, far) over rho g a^2 of a restrained run."""
     from .drift import drift_run
 
-    try:
-        res = drift_run(case)
-    except UnsettledRunError as exc:
-        print(f"left out {_label(case)}: {exc}", file=sys.stderr)
-        return None
+    res = drift_run(case)
     r, g, scale = case.hull.radius, case.g, case.rho * case.g
     near = res.mean_force[0] / scale
     beyond = res.components["mean_potential"][0] + res.components["setup"][0]
@@ -197,7 +190,8 @@ def near_far_figure(out: str | Path, jobs: int = 0) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = [drift_case(w, fn) for w in NEAR_FAR_OMEGA for fn in PAPER_FN]
-    points = [p for p in run_all(_near_far_point, cases, jobs=jobs, label=_label)
+    points = [p for p in run_all(partial(_or_skip, _near_far_point), cases, jobs=jobs,
+                                 label=_label)
               if p is not None]
     fig, ax = plt.subplots(figsize=(6, 4.2))
     for i, w in enumerate(NEAR_FAR_OMEGA):
@@ -209,13 +203,5 @@ def near_far_figure(out: str | Path, jobs: int = 0) -> Path:
                 label="eq. (13) alone" if i == 0 else None)
         ax.plot(fn, [p[4] for p in sel], "--", color=line.get_color(), lw=0.9,
                 label="momentum flux" if i == 0 else None)
-    ax.set_xlabel("Fn")
-    ax.set_ylabel(r"$\bar F_x/(\rho g a^2)$")
-    ax.set_title("Drift force, restrained body: near and far field")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=1)
-    fig.tight_layout()
-    path = out / "drift_near_far_current.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, ax, "Drift force, restrained body: near and far field",
+                 r"$\bar F_x/(\rho g a^2)$", out / "drift_near_far_current.png", xlabel="Fn")

@@ -36,7 +36,6 @@ import scipy.linalg as la
 
 from .forces import HullPressure
 from .geometry import Grid
-from .influence import influence_matrices
 
 #: Segments where psi is given (truncation planes); psi_n is given on all others.
 DIRICHLET_SEGMENTS = ("left", "right")
@@ -48,13 +47,16 @@ class MeanPotential:
     Parameters
     ----------
     grid : Grid
-        The panels (Green's identity D psi = E psi_n, :mod:`cylinder_hydro.influence`).
+        The panels.
     pressure : HullPressure
         Hull panels with the steady velocity and the tangential derivative.
+    influence : (np.ndarray, np.ndarray)
+        Green's identity D psi = E psi_n on ``grid``
+        (:func:`~cylinder_hydro.influence.influence_matrices`; a model's ``influence``).
     """
 
-    def __init__(self, grid: Grid, pressure: HullPressure):
-        D, E = influence_matrices(grid)
+    def __init__(self, grid: Grid, pressure: HullPressure, influence):
+        D, E = influence
         self.grid, self.pressure = grid, pressure
         self.dirichlet = grid.index(*DIRICHLET_SEGMENTS)
         self.neumann = np.setdiff1d(np.arange(grid.size), self.dirichlet)

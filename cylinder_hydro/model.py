@@ -127,6 +127,9 @@ class TimeDomainModel:
         self.grid = build_grid(spec.hull, spec.grid, 2 * np.pi / k_up, 2 * np.pi / k_down)
         self.flow = make_steady_flow(spec.hull, spec.current, spec.fs_condition)
         D, E = influence_matrices(self.grid)
+        # Kept for the steady problems solved on the same grid (the mean second-order
+        # potential of the drift, mean_potential); E is the stepper's own array.
+        self.influence = (D, E)
         speeds = absorbing_speeds(
             spec.omega_e, spec.current, spec.g, spec.fs_condition, spec.upstream_absorbing
         )

@@ -225,7 +225,7 @@ def _plain_second_order_force(force, model, wave, t, X):
     flux[fs] = (force._dx @ G)[fs]
     flux[rows] = -(np.einsum("pi,pij,pj->p", n_hat, hess, np.tile(X, (len(rows), 1)))
                    + 0.5 * np.einsum("pi,pik,k->p", n_hat, dH, X))
-    mp = MeanPotential(model.grid, P)
+    mp = MeanPotential(model.grid, P, model.influence)
     terms["mean_potential"] = mp.force(mp.solve(flux[mp.neumann])[0])
     return terms
 

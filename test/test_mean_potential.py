@@ -29,7 +29,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def problem(model):
-    return MeanPotential(model.grid, model.pressure)
+    return MeanPotential(model.grid, model.pressure, model.influence)
 
 
 def _harmonic(points, r):
@@ -74,7 +74,7 @@ def test_horizontal_force_equals_the_momentum_identity():
     # 3 wavelengths and 10 R depth, 0.85 % at 40 R, 0.28 % at 6 wavelengths and 40 R.
     grid_spec = GridSpec(domain_wavelengths=6.0, n_fs_upstream=240, min_depth=40.0)
     model = TimeDomainModel(Case.nondimensional(1.0, 0.14, grid=grid_spec).model_spec())
-    problem = MeanPotential(model.grid, model.pressure)
+    problem = MeanPotential(model.grid, model.pressure, model.influence)
     grid, P, rho = model.grid, model.pressure, model.spec.rho
     U, r = model.spec.current, model.spec.hull.radius
     fs = grid.free_surface
