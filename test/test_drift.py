@@ -219,11 +219,20 @@ def test_restrained_near_field_follows_aranha():
                                                                     rel=0.02)
 
 
+#: Measured misses of the 2 % (docs/drift.md, section 6): O(tau^2) departures of the near
+#: field, consistent to O(U^2), from a formula first order in tau.
+ARANHA_FAILURES = {(0.07, 1.0): "measured 2.1 % above (tau = 0.075)",
+                   (0.07, 1.2): "measured 5.2 % above (tau = 0.091)"}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("fn", [-0.035, 0.035])
-@pytest.mark.parametrize("omega", [0.5, 0.8, 1.0, 1.2])
-def test_restrained_near_field_follows_aranha_to_fn_0_035(fn, omega):
+@pytest.mark.parametrize(("fn", "omega"), [
+    pytest.param(fn, w, marks=pytest.mark.xfail(strict=True, reason=ARANHA_FAILURES[(fn, w)]))
+    if (fn, w) in ARANHA_FAILURES else pytest.param(fn, w)
+    for fn in (-0.035, 0.035, 0.07) for w in (0.5, 0.8, 1.0, 1.2)
+])
+def test_restrained_near_field_follows_aranha_to_fn_0_07(fn, omega):
     # Aranha's weak-current formula, first order in tau, deep water, body heading into the
     # waves relative to the water (docs/drift.md, sections 6 and 9): measured within
-    # 1.7 % here (tau <= 0.044); at Fn = 0.07 the near field is 0.6-5.2 % above it.
+    # 1.7 % at |Fn| = 0.035 (tau <= 0.044) and 0.6-0.7 % at Fn = 0.07 up to w0 = 0.8.
     assert _drift(omega, fn, False).mean_force[0] == pytest.approx(_aranha(omega, fn), rel=0.02)
