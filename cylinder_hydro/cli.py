@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from .coefficients import MODES, Case, Coefficients, RunSettings, UnsettledRunError, solve_case
-from .drift import DRIFT_GRID, DRIFT_RUN, drift_item
+from .drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_item
 from .geometry import GridSpec, Hull
 from .sweep import run_all
 from .waves import FS_CONDITIONS
@@ -151,11 +151,16 @@ def _drift(args) -> int:
     from dataclasses import replace
 
     free = args.body == "free"
-    cases = []
-    for c in _cases(args):
-        grid = replace(DRIFT_GRID, fs_refinement=args.fs_refinement).scaled(args.panel_scale)
-        cases.append(replace(c, grid=grid, run=replace(
-            c.run, ramp_periods=DRIFT_RUN.ramp_periods, fit_periods=DRIFT_RUN.fit_periods)))
+    grid = replace(DRIFT_GRID, fs_refinement=args.fs_refinement).scaled(args.panel_scale)
+    run = replace(DRIFT_RUN, steps_per_period=args.steps_per_period)
+    cases = [
+        drift_case(w, fn, args.periods, grid=grid, run=run, radius=args.radius, g=args.g,
+                   hull=Hull(args.radius, args.draft_ratio * args.radius), rho=args.rho,
+                   fs_condition=args.fs_condition, scheme=args.scheme)
+        for fn in args.fn for w in args.omega
+    ]
+    for c in cases:
+        c.model_spec()  # validates the rest before any work starts, as _cases
     records = run_all(drift_item, [(c, free) for c in cases], jobs=args.jobs,
                       label=lambda item: _label(item[0]))
     if args.json:
@@ -239,10 +244,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_physics(p)
     _add_resolution(p)
     # Drift needs the far field clean of the start-up transient and undamped by the step:
-    # drift.DRIFT_RUN by default; the panels are those of drift.DRIFT_GRID times
-    # --panel-scale.
-    p.set_defaults(run=_drift, periods=DRIFT_RUN.periods,
-                   steps_per_period=DRIFT_RUN.steps_per_period)
+    # drift.DRIFT_RUN, as long as drift.drift_periods of each case unless --periods is
+    # given; the panels are those of drift.DRIFT_GRID times --panel-scale.
+    p.set_defaults(run=_drift, periods=None, steps_per_period=DRIFT_RUN.steps_per_period)
 
     p = sub.add_parser("figures", help="the paper's figures as PNG files")
     p.add_argument("--out", required=True, help="output directory")

@@ -130,6 +130,9 @@ class Case:
         Time differences, "backward1" or "backward2".
     upstream_absorbing : str
         "energy" or "paper", see :func:`cylinder_hydro.waves.absorbing_speeds`.
+    damping_zone : float
+        Damping zones at both ends, in wavelengths (0 = none, the paper's method); see
+        :class:`cylinder_hydro.model.ModelSpec`.
     """
 
     omega0: float
@@ -142,6 +145,7 @@ class Case:
     run: RunSettings = field(default_factory=RunSettings)
     scheme: str = "backward2"
     upstream_absorbing: str = "energy"
+    damping_zone: float = 0.0
 
     @classmethod
     def nondimensional(cls, omega: float, fn: float, radius=1.0, g=9.81, **kw) -> Case:
@@ -177,6 +181,7 @@ class Case:
             grid=self.grid,
             rho=self.rho,
             g=self.g,
+            damping_zone=self.damping_zone,
         )
 
     def incident_wave(self, amplitude: float = 1.0) -> IncidentWave:

@@ -14,7 +14,7 @@ radiated) and Phi the steady potential,
 t_z being the vertical component of the hull tangent at the waterline, plus two
 O(U^2 a^2) terms beyond the paper that make it consistent to O(U^2) (docs/drift.md,
 section 2): the mean second-order potential's -rho int grad Phi . grad <phi2> n ds
-(:mod:`cylinder_hydro.mean_potential`; up to 20 % of the drift at Fn = 0.14) and the
+(:mod:`cylinder_hydro.mean_potential`; up to 25 % of the drift at Fn = 0.14) and the
 strip up to the steady set-up zeta0 at the waterline,
 zeta0 (<p2> + <zeta_r dp1/dz>) n / |t_z| per waterline.  Its time average is the mean
 drift force.
@@ -31,10 +31,14 @@ which for a wave of elevation amplitude b, wave number kappa (sign: direction
 of its phase) and intrinsic frequency sigma = w - kappa U > 0 is
 |b|^2 (rho g / 4 + sign(kappa) rho U sigma / 2).  The mean force on the body
 is M(upstream) - M(downstream); at U = 0 it is 1/2 rho g a^2 |R|^2.
+
+Runs (:func:`drift_case`): damping zones beyond the fit windows, and a length from the
+group velocity of the slower outgoing wave (:func:`drift_periods`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -48,29 +52,63 @@ from .geometry import GridSpec
 from .mean_potential import MeanPotential
 from .model import TimeDomainModel
 from .stepper import canonical_csr, sparse_matvec_add
-from .waves import IncidentWave, PointPhasors, outgoing_wavenumbers
+from .waves import (
+    IncidentWave,
+    PointPhasors,
+    outgoing_group_velocities,
+    outgoing_wavenumbers,
+)
 
-#: Run settings for drift: the far-field fit needs waves that left the body after the
-#: ramp (ramp 4 periods: small motion transients) and before reflections from the
-#: truncation boundaries (5 wavelengths away: about 20 periods round trip at U = 0) return.
-#: 150 steps per period: the travelling waves are not damped by the step between body
-#: and fit window (the far field is read without a decay), and the free body's
-#: response near heave resonance is in phase (docs/drift.md, sections 4 and 9).
+#: Run settings for drift but its length, which :func:`drift_periods` sets per case: a
+#: 4-period ramp (small motion transients), the fit on the last 3 periods; 150 steps per
+#: period: the travelling waves are not damped by the step between body and fit window
+#: (the far field is read without a decay), and the free body's response near heave
+#: resonance is in phase (docs/drift.md, sections 4 and 9).
 DRIFT_RUN = RunSettings(steps_per_period=150, periods=16, ramp_periods=4.0, fit_periods=3)
 #: Domain of 5 wavelengths each side, 60 free-surface panels per wavelength far out
 #: (240 near the waterline), 160 hull panels: the waterline term converges with the
 #: hull and near free-surface panels, |R|^2 + |T|^2 with the free-surface ones.
 DRIFT_GRID = GridSpec(n_hull=160, n_fs_upstream=300, domain_wavelengths=5.0, n_bottom=20)
+#: Damping zones over the outer 1.5 of the 5 wavelengths, beyond the fit windows (which
+#: end at 2.5): what the absorbing conditions reflect with current (it moved the near
+#: field by up to 10 % over 10 more periods at Fn = 0.14) is absorbed, and the upstream corner,
+#: which grows at tau = 0.196 without them, stays bounded (docs/drift.md, section 9).
+DRIFT_ZONE = 1.5
 
 #: Incident-wave derivatives the second-order force uses, in their stacked order.
 _INCIDENT_KEYS = ("t", "x", "z", "xt", "zt", "xz")
 
 
-def drift_case(omega: float, fn: float, **kw) -> Case:
-    """Case from w0 sqrt(R/g) and Fn, with :data:`DRIFT_RUN` and :data:`DRIFT_GRID` by default."""
-    kw.setdefault("run", DRIFT_RUN)
+def drift_case(omega: float, fn: float, periods: int | None = None, **kw) -> Case:
+    """Case from w0 sqrt(R/g) and Fn with the drift settings.
+
+    :data:`DRIFT_GRID`, :data:`DRIFT_ZONE` and :data:`DRIFT_RUN` unless given as
+    ``grid``, ``damping_zone`` and ``run`` (further keywords go to
+    :meth:`Case.nondimensional`); the run lasts ``periods``, by default
+    :func:`drift_periods` of the case.
+    """
     kw.setdefault("grid", DRIFT_GRID)
-    return Case.nondimensional(omega, fn, **kw)
+    kw.setdefault("damping_zone", DRIFT_ZONE)
+    case = Case.nondimensional(omega, fn, run=kw.pop("run", DRIFT_RUN), **kw)
+    return replace(case, run=replace(case.run, periods=periods or drift_periods(case)))
+
+
+def drift_periods(case: Case) -> int:
+    """Run length (periods of encounter) that lets the whole undamped free surface settle.
+
+    The ramp, then the time the slower outgoing wave takes at its group velocity from
+    the waterline to its damping zone, then the fit window: 14 periods at U = 0, 19 at
+    tau = 0.196 (Fn = 0.14, w0 sqrt(R/g) = 1.2), unbounded as tau -> 1/4, where the
+    upstream wave's group velocity vanishes.  The wave fronts the ramp sends out carry
+    the mean second-order potential's sinks; the fit waits until they are in the zones.
+    """
+    w, U, g = case.omega_e, case.current, case.g
+    undamped = case.grid.domain_wavelengths - case.damping_zone
+    crossing = max(undamped * 2 * np.pi / k / abs(cg) for k, cg in zip(
+        outgoing_wavenumbers(w, U, g), outgoing_group_velocities(w, U, g), strict=True))
+    # Rounded first so that U = 0's exact 2 periods per wavelength are not one more.
+    periods = round(case.run.ramp_periods + crossing * w / (2 * np.pi), 6)
+    return math.ceil(periods) + case.run.fit_periods
 
 
 def _hessian_gradient(flow, points: np.ndarray, h: float) -> np.ndarray:
@@ -488,8 +526,14 @@ def action_amplitude(W: np.ndarray, omega_e: float, current: float, g: float,
 
 
 def fit_windows(model: TimeDomainModel, near: float = 0.75, far: float = 2.5):
-    """Fit windows (m) from ``near`` to ``far`` wavelengths off the waterline on each side."""
+    """Fit windows (m) from ``near`` to ``far`` wavelengths off the waterline on each side.
+
+    Raises ValueError if they reach into the damping zones.
+    """
     spec = model.spec
+    if far > spec.grid.domain_wavelengths - spec.damping_zone:
+        raise ValueError(f"fit windows reach {far} wavelengths, into the damping zones "
+                         f"({spec.damping_zone} of {spec.grid.domain_wavelengths})")
     k_up, k_down = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
     c = spec.hull.half_beam
     lu, ld = 2 * np.pi / k_up, 2 * np.pi / k_down

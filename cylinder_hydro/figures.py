@@ -34,14 +34,19 @@ COEFFICIENT_FIGURES = (
 )
 
 
-def paper_cases(points: int = 25, w_min: float = 0.3, w_max: float = 1.5, **kw) -> list[Case]:
-    """Cases of the paper's sweep (six Fn, ``points`` frequencies), tau < 1/4 only."""
+def paper_cases(points: int = 25, w_min: float = 0.3, w_max: float = 1.5,
+                make=Case.nondimensional) -> list[Case]:
+    """Cases of the paper's sweep (six Fn, ``points`` frequencies), tau < 1/4 only.
+
+    ``make(w0 sqrt(R/g), Fn)`` builds each case (:meth:`Case.nondimensional`, or
+    :func:`cylinder_hydro.drift.drift_case` for the drift figures).
+    """
     cases = []
     for fn in PAPER_FN:
         for w in np.linspace(w_min, w_max, points):
-            c = Case.nondimensional(w, fn, **kw)
-            if tau(c.omega_e, c.current, c.g) < 0.25:
-                cases.append(c)
+            c0 = Case.nondimensional(w, fn)
+            if tau(c0.omega_e, c0.current, c0.g) < 0.25:
+                cases.append(make(w, fn))
     return cases
 
 
@@ -127,11 +132,11 @@ def drift_figures(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .drift import DRIFT_GRID, DRIFT_RUN, drift_item
+    from .drift import drift_case, drift_item
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cases = paper_cases(points, w_min=0.4, grid=DRIFT_GRID, run=DRIFT_RUN)
+    cases = paper_cases(points, w_min=0.4, make=drift_case)
     results = run_all(partial(_or_skip, drift_item), [(c, free) for c in cases], jobs=jobs,
                       label=lambda item: _label(item[0]))
     pairs = [(c, r) for c, r in zip(cases, results, strict=True) if r is not None]

@@ -183,6 +183,18 @@ def outgoing_wavenumbers(omega_e: float, current: float, g: float) -> tuple[floa
     return out[0], out[1]
 
 
+def outgoing_group_velocities(omega_e: float, current: float, g: float) -> tuple[float, float]:
+    """Group velocities (m/s, body frame) of the waves of :func:`outgoing_wavenumbers`.
+
+    Returns (left, right), negative and positive: cg = U -+ g / (2 sigma), sigma =
+    omega_e +- k U the intrinsic frequency of the wave leaving to that side.  Near
+    tau = 1/4 the upstream one goes to zero: that wave takes longest to leave.
+    """
+    k_left, k_right = outgoing_wavenumbers(omega_e, current, g)
+    sigma_left, sigma_right = omega_e + k_left * current, omega_e - k_right * current
+    return current - g / (2.0 * sigma_left), current + g / (2.0 * sigma_right)
+
+
 @dataclass(frozen=True)
 class IncidentWave:
     """Sum of regular incident waves travelling in +x in a current.

@@ -44,6 +44,32 @@ def test_coefficients_json_layout_and_values():
     assert "[2/2]" in proc.stderr
 
 
+def test_drift_json_layout_and_values():
+    proc = _run("drift", "--fn", "0.07", "--omega", "1.2", "--body", "fixed", "--json",
+                "--radius", "2.0", "--rho", "1000", "--g", "9.8")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert (out["R"], out["rho"], out["g"]) == (2.0, 1000.0, 9.8)
+    (rec,) = out["records"]
+    assert set(rec) == {"fn", "omega0", "omega_e", "body", "mean_force",
+                        "mean_force_far_field", "reflection", "transmission", "rao"}
+    assert rec["body"] == "fixed" and rec["rao"] == {"sway": [0.0, 0.0], "heave": [0.0, 0.0]}
+    # SI, per a^2: the same case in-process (drift settings, run length of the case)
+    from cylinder_hydro.drift import drift_case, drift_run
+    from cylinder_hydro.geometry import Hull
+
+    case = drift_case(1.2, 0.07, radius=2.0, g=9.8, hull=Hull(2.0, 2.0), rho=1000.0)
+    ref = drift_run(case)
+    assert rec["omega_e"] == pytest.approx(case.omega_e)
+    # Same computation in another process: rounding (BLAS threads) differs by 1e-8 after
+    # the run's 2250 steps.
+    assert rec["mean_force"] == pytest.approx(list(ref.mean_force), rel=1e-6)
+    assert rec["mean_force_far_field"] == pytest.approx(ref.far_field, rel=1e-6)
+    assert rec["reflection"] == pytest.approx(abs(ref.fit.reflection), rel=1e-6)
+    # dimensionally 1/2 rho g a^2 |R|^2-like: near the momentum flux (docs/drift.md)
+    assert rec["mean_force"][0] == pytest.approx(rec["mean_force_far_field"], rel=0.05)
+
+
 def test_coefficients_table_without_json():
     proc = _run("coefficients", "--fn", "0", "--omega", "1.0")
     assert proc.returncode == 0, proc.stderr

@@ -19,9 +19,10 @@ from cylinder_hydro.drift import (
     drift_case,
     drift_run,
     far_field_drift,
+    fit_windows,
 )
 from cylinder_hydro.model import TimeDomainModel
-from cylinder_hydro.waves import outgoing_wavenumbers
+from cylinder_hydro.waves import outgoing_group_velocities, outgoing_wavenumbers
 
 RHO, G = 1025.0, 9.81
 HALF_RHO_G = 0.5 * RHO * G  # drift per a^2 of a totally reflecting body (N/m per m^2)
@@ -147,8 +148,8 @@ def test_near_field_equals_momentum_flux_with_current(fn, free):
 
 
 def test_near_field_consistent_to_u_squared_closes_the_gap_at_fn_0_14():
-    # Eq. (13) alone is 16 % below the momentum flux here (measured 0.835); with the mean
-    # second-order potential and the set-up strip 0.985 (docs/drift.md, sections 2, 9).
+    # Eq. (13) alone is 17 % below the momentum flux here (measured 0.825); with the mean
+    # second-order potential and the set-up strip 0.997 (docs/drift.md, sections 2, 9).
     res = _drift(1.0, 0.14, False)
     c = res.components
     without = res.mean_force[0] - c["mean_potential"][0] - c["setup"][0]
@@ -169,18 +170,17 @@ def _action_balance(res, case):
 def test_far_field_waves_conserve_wave_action(fn, omega):
     # In the body frame the flow is steady and the wave action flux is conserved. Read in
     # the windows, where the double-body current is still 3-11 % below U, the waves
-    # carried 0.95 and 0.76 of it; carried to the uniform stream, measured 1.002 and 0.981.
+    # carried 0.95 and 0.76 of it (third session); carried to the uniform stream, 1.003 and
+    # 0.984 (measured).
     case = drift_case(omega, fn)
     assert _action_balance(drift_run(case), case) == pytest.approx(1.0, abs=0.05)
 
 
 #: Measured misses (docs/drift.md, sections 5 and 9), each with its reason.
 CURRENT_FAILURES = {
-    (0.14, 0.8, True): "free body near heave resonance: near/far 0.944, moves with the "
-                       "run length only",
-    (0.14, 1.2, False): "tau = 0.196: near/far 0.924; the slow upstream wave's front is "
-                        "within the mean potential's reach in the fit window",
-    (0.14, 1.2, True): "tau = 0.196: near/far 0.894, as the restrained body",
+    (0.14, 0.8, True): "free body near heave resonance: near/far 0.947, a gap of 0.032 of "
+                       "1/2 rho g that grows as Fn^3.2 from Fn = 0.07 (the O(U^3) the "
+                       "near field leaves out) on a drift that is small here",
 }
 
 
@@ -197,6 +197,29 @@ def test_near_field_vs_momentum_flux_current_sweep(fn, omega, free):
     res = _drift(omega, fn, free)
     assert abs(res.mean_force[0] - res.far_field) <= 0.05 * abs(res.far_field) + (
         0.005 * HALF_RHO_G if abs(res.far_field) < 0.05 * HALF_RHO_G else 0.0)
+
+
+@pytest.mark.parametrize(("fn", "omega"), [(0.0, 1.0), (-0.035, 1.0), (0.14, 0.8), (0.14, 1.2)])
+def test_drift_run_waits_until_the_slowest_wave_is_in_the_damping_zone(fn, omega):
+    # The fit starts when both outgoing waves, at full amplitude from the end of the ramp,
+    # have crossed the undamped free surface at their group velocities; not a period later.
+    case = drift_case(omega, fn)
+    run, w = case.run, case.omega_e
+    undamped = case.grid.domain_wavelengths - case.damping_zone
+    start = (run.periods - run.fit_periods - run.ramp_periods) * 2 * np.pi / w
+    reach = [abs(cg) * start / (undamped * 2 * np.pi / k) for k, cg in zip(
+        outgoing_wavenumbers(w, case.current, G),
+        outgoing_group_velocities(w, case.current, G), strict=True)]
+    assert min(reach) >= 1.0 - 1e-9
+    assert min(reach) * (start - 2 * np.pi / w) / start < 1.0
+    if fn == 0.0:
+        assert run.periods == 14  # 4 ramp + 3.5 wavelengths at 2 periods each + 3 fit
+
+
+def test_fit_windows_refuse_the_damping_zones():
+    case = drift_case(1.0, 0.0, damping_zone=3.0)  # zones from 2 wavelengths on
+    with pytest.raises(ValueError, match="damping zones"):
+        fit_windows(TimeDomainModel(case.model_spec()))
 
 
 def test_reflected_wave_number_with_current_is_the_upstream_root():
@@ -221,8 +244,8 @@ def test_restrained_near_field_follows_aranha():
 
 #: Measured misses of the 2 % (docs/drift.md, section 6): O(tau^2) departures of the near
 #: field, consistent to O(U^2), from a formula first order in tau.
-ARANHA_FAILURES = {(0.07, 1.0): "measured 2.1 % above (tau = 0.075)",
-                   (0.07, 1.2): "measured 5.2 % above (tau = 0.091)"}
+ARANHA_FAILURES = {(0.07, 1.0): "measured 3.0 % above (tau = 0.075)",
+                   (0.07, 1.2): "measured 5.1 % above (tau = 0.091)"}
 
 
 @pytest.mark.slow
@@ -234,5 +257,5 @@ ARANHA_FAILURES = {(0.07, 1.0): "measured 2.1 % above (tau = 0.075)",
 def test_restrained_near_field_follows_aranha_to_fn_0_07(fn, omega):
     # Aranha's weak-current formula, first order in tau, deep water, body heading into the
     # waves relative to the water (docs/drift.md, sections 6 and 9): measured within
-    # 1.7 % at |Fn| = 0.035 (tau <= 0.044) and 0.6-0.7 % at Fn = 0.07 up to w0 = 0.8.
+    # 1.6 % at |Fn| = 0.035 (tau <= 0.044) and 0.9-1.1 % at Fn = 0.07 up to w0 = 0.8.
     assert _drift(omega, fn, False).mean_force[0] == pytest.approx(_aranha(omega, fn), rel=0.02)

@@ -2,7 +2,8 @@
 
 The estimator publishes the running mean of the instantaneous second-order force over
 `drift_window`; offline, `drift.drift_run` averages the same force over the last
-`fit_periods` of its run.  Same grid, step, ramp and averaging window: they must agree.
+`fit_periods` of its run.  Same grid, zones, step, ramp and averaging window: they must
+agree.
 """
 
 import math
@@ -10,13 +11,13 @@ import math
 import numpy as np
 import pytest
 
-from cylinder_hydro.drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_run
+from cylinder_hydro.drift import DRIFT_GRID, drift_case, drift_run
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
 
 
-# Fn = 0.14: the mean second-order potential is 16 % of the drift there, and it reads
-# the free surface that the estimator's damping zones change far out (measured
-# node/offline 1.009 in Fx, 2.8 % of the larger component in Fz).
+# Fn = 0.14: the mean second-order potential is 15 % of the drift there, and it reads
+# the whole free surface, damping zones included (same zones here: measured node/offline
+# Fx 1.0000, 0.9998, 0.9990 at Fn = 0, 0.07, 0.14 restrained, 1.0066 free).
 @pytest.mark.parametrize(("fn", "body"), [(0.0, "fixed"), (0.07, "fixed"), (0.14, "fixed"),
                                           (0.0, "free")])
 def test_estimator_drift_matches_the_offline_drift(fn, body):
@@ -27,14 +28,14 @@ def test_estimator_drift_matches_the_offline_drift(fn, body):
     config = EstimatorConfig(
         time_step=case.dt, length=length, body=body, wave_frequency=w,
         current_resolution=1e-6, identification_window=4 * period,
-        drift_window=DRIFT_RUN.fit_periods * period, ramp_periods=DRIFT_RUN.ramp_periods,
-        grid=DRIFT_GRID, build_delay=0.0,
+        drift_window=case.run.fit_periods * period, ramp_periods=case.run.ramp_periods,
+        grid=DRIFT_GRID, damping_zone=case.damping_zone, build_delay=0.0,
     )
     drift = None
     with WaveLoadEstimator(config, block_on_build=True) as est:
         for n in range(40000):
             out = est.step(amplitude * math.cos(w * n * case.dt), case.current)
-            if out.diagnostics.wave_age >= DRIFT_RUN.periods * period - 1e-9:
+            if out.diagnostics.wave_age >= case.run.periods * period - 1e-9:
                 drift = out.drift
                 break
     assert drift is not None and np.all(np.isfinite(drift))

@@ -10,6 +10,7 @@ from cylinder_hydro.waves import (
     absorbing_speeds,
     check_tau,
     encounter_frequency,
+    outgoing_group_velocities,
     outgoing_wavenumbers,
 )
 
@@ -47,6 +48,25 @@ def test_outgoing_wavenumbers_solve_the_dispersion_relation():
     assert (w - k_down * U) ** 2 == pytest.approx(G * k_down)
     assert (w + k_up * U) ** 2 == pytest.approx(G * k_up)
     assert k_down < w**2 / G < k_up  # longer waves downstream
+
+
+@pytest.mark.parametrize("U", [-0.3, 0.0, 0.3, 0.58])
+def test_outgoing_group_velocities_are_d_omega_d_k_of_the_outgoing_waves(U):
+    # d omega_e / dk on the dispersion branch of each outgoing wave, by differences:
+    # omega_e(k) = k U + sqrt(g |k|), k = -k_left < 0 and k_right > 0.
+    w, h = 2.5, 1e-6
+    left, right = outgoing_group_velocities(w, U, G)
+    k_left, k_right = outgoing_wavenumbers(w, U, G)
+    for k, cg in ((-k_left, left), (k_right, right)):
+        omega = lambda k: k * U + np.sqrt(G * abs(k))  # noqa: E731
+        assert omega(k) == pytest.approx(w, rel=1e-12)
+        assert cg == pytest.approx((omega(k + h) - omega(k - h)) / (2 * h), rel=1e-6)
+    assert left < 0 < right
+    if U == 0:
+        assert right == pytest.approx(G / (2 * w)) and left == pytest.approx(-right)
+    if U > 0:  # upstream: -U q / (1 - q), q = sqrt(1 - 4 tau), zero at tau = 1/4
+        q = np.sqrt(1 - 4 * U * w / G)
+        assert left == pytest.approx(-U * q / (1 - q), rel=1e-12)
 
 
 def test_tau_limit():
