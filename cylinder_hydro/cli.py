@@ -182,13 +182,14 @@ def _drift(args) -> int:
 
 
 def _figures(args) -> int:
-    from .figures import coefficient_figures, drift_figures, near_far_figure
+    from .figures import coefficient_figures, drift_figures, near_far_figure, run_length_figure
 
     for path in coefficient_figures(args.out, points=args.points, jobs=args.jobs):
         print(path)
     for path in drift_figures(args.out, points=args.points, jobs=args.jobs):
         print(path)
     print(near_far_figure(args.out, jobs=args.jobs))
+    print(run_length_figure(args.out, jobs=args.jobs))
     return 0
 
 

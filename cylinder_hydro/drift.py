@@ -594,7 +594,7 @@ def drift_run(case, free: bool = False, model: TimeDomainModel | None = None,
     Parameters
     ----------
     case : cylinder_hydro.coefficients.Case
-        The case.
+        The case; the results are those of its last ``run.fit_periods``.
     free : bool
         Free body (motions from eq. (12)) or restrained.
     model : TimeDomainModel, optional
@@ -604,66 +604,124 @@ def drift_run(case, free: bool = False, model: TimeDomainModel | None = None,
     mass : float, optional
         Body mass (kg/m), default the displaced water.
     """
-    from .coefficients import harmonic_fit, settled_fit, solve_case
-    from .motions import EquationsOfMotion, coupled_run
-
-    model = model or TimeDomainModel(case.model_spec())
-    eom = None
-    rao = np.zeros(2, complex)
-    if free:
-        coefficients = coefficients or solve_case(case, model)
-        eom = EquationsOfMotion.from_coefficients(coefficients, model, mass)
-        rao = eom.rao()
-    amplitude = 1.0
-    wave = case.incident_wave(amplitude)
-    force = SecondOrderForce(model)
     run = case.run
     n_steps = run.periods * run.steps_per_period
-    n_fit = run.fit_periods * run.steps_per_period
-    comps, zetas, times = [], [], []
+    record = _RunRecord.of(case, free, model, coefficients, mass,
+                           n_steps - run.fit_periods * run.steps_per_period)
+    return record.result(n_steps)
 
-    def record(t, X, X_dot):
-        if model.stepper.index > n_steps - n_fit:
-            c = force.components(wave, t, X, X_dot)
-            comps.append(np.array([c[k] for k in sorted(c)]))
-            zetas.append(force.free_surface_elevation())
-            times.append(t)
 
-    with np.errstate(all="ignore"):  # a diverging run is reported by settled_fit below
-        motion_run = coupled_run(model, case, wave, eom, free=free, callback=record)
-    win = slice(n_steps - n_fit, n_steps)
-    _, motion = harmonic_fit(motion_run.t[win], motion_run.X[win], case.omega_e)
-    names = sorted(force.components(wave, 0.0, np.zeros(2), np.zeros(2)))
-    mean_comps = np.mean(comps, axis=0) / amplitude**2
-    components = {k: mean_comps[i] for i, k in enumerate(names)}
-    zetas, times = np.array(zetas), np.array(times)
-    # Periodic next to the body once settled; far out the front of the waves may still
-    # be passing at low frequency, so only the two waterline panels are checked.
-    n_up = len(model.grid.index("fs_up"))
-    settled_fit(times, zetas[:, n_up - 1 : n_up + 1], case.omega_e,
-                "drift run (elevation at the waterline)")
-    # The force is quadratic in fields periodic at w_e: a mean and a 2 w_e harmonic (and a
-    # w_e one from a constant sway offset of the free body), once settled everywhere it
-    # looks (the mean potential's term sees the whole free surface).
-    settled_fit(times, np.sum(comps, axis=1), case.omega_e,
-                "drift run (second-order force)", harmonics=2)
-    _, zeta_hat = harmonic_fit(times, zetas, case.omega_e)
-    x = model.grid.midpoints[model.fs_rows, 0]
-    spec = model.spec
-    k_up, _ = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
-    k_in = float(wave.k[0])
-    windows = fit_windows(model)
-    fit = fit_wave_field(x, zeta_hat, windows, amplitude, spec.hull.half_beam, k_in, k_up)
-    # The waves as they are in the uniform stream, by wave action from the local current
-    # in each window (the window mean of the amplitude ratio: the fit is a window mean).
-    W = force.fs_current
-    ratio = [np.mean(action_amplitude(W[(x >= lo) & (x <= hi)], spec.omega_e, spec.current,
-                                      spec.g, side))
-             for (lo, hi), side in zip(windows, (-1, 1), strict=True)]
-    fit = replace(fit, reflection=fit.reflection / ratio[0],
-                  transmission=fit.transmission / ratio[1])
-    far = far_field_drift(fit, k_in, k_up, case.omega_e, case.current, case.rho, case.g)
-    return DriftResult(mean_comps.sum(axis=0), components, far, fit, rao, motion / amplitude)
+def drift_history(case, free: bool = False, model: TimeDomainModel | None = None,
+                  coefficients=None, mass: float | None = None):
+    """Results of every fit window of one run: how they settle, and whether they stay.
+
+    Same parameters as :func:`drift_run`.  Returns (period, result) for the windows of
+    ``run.fit_periods`` ending at each whole period from the end of the ramp plus one
+    window to ``run.periods``; the result is None where the window is not periodic
+    (not settled yet, or diverging).  The last is :func:`drift_run`'s result.
+    """
+    from .coefficients import UnsettledRunError
+
+    run = case.run
+    spp = run.steps_per_period
+    record = _RunRecord.of(case, free, model, coefficients, mass,
+                           int(round(run.ramp_periods * spp)))
+    out = []
+    for period in range(math.ceil(run.ramp_periods) + run.fit_periods, run.periods + 1):
+        try:
+            out.append((period, record.result(period * spp)))
+        except UnsettledRunError:
+            out.append((period, None))
+    return out
+
+
+@dataclass(frozen=True)
+class _RunRecord:
+    """The second-order force terms and the elevation of one run, every step from one on."""
+
+    case: Case
+    model: TimeDomainModel
+    force: SecondOrderForce
+    wave: IncidentWave
+    rao: np.ndarray
+    motion_run: object  # motions.MotionRun
+    names: list
+    steps: np.ndarray  # stepper index of each recorded step
+    times: np.ndarray
+    comps: np.ndarray  # (n, n_terms, 2), terms in the order of names
+    zetas: np.ndarray  # (n, n_fs), the model potential's elevation
+
+    @classmethod
+    def of(cls, case, free, model, coefficients, mass, first_step: int) -> _RunRecord:
+        """Run the case (unit amplitude), recording the steps after ``first_step``."""
+        from .coefficients import solve_case
+        from .motions import EquationsOfMotion, coupled_run
+
+        model = model or TimeDomainModel(case.model_spec())
+        eom = None
+        rao = np.zeros(2, complex)
+        if free:
+            coefficients = coefficients or solve_case(case, model)
+            eom = EquationsOfMotion.from_coefficients(coefficients, model, mass)
+            rao = eom.rao()
+        wave = case.incident_wave(1.0)
+        force = SecondOrderForce(model)
+        names = sorted(force.components(wave, 0.0, np.zeros(2), np.zeros(2)))
+        steps, comps, zetas, times = [], [], [], []
+
+        def record(t, X, X_dot):
+            if model.stepper.index > first_step:
+                c = force.components(wave, t, X, X_dot)
+                comps.append(np.array([c[k] for k in names]))
+                zetas.append(force.free_surface_elevation())
+                steps.append(model.stepper.index)
+                times.append(t)
+
+        with np.errstate(all="ignore"):  # a diverging run is reported by settled_fit
+            motion_run = coupled_run(model, case, wave, eom, free=free, callback=record)
+        return cls(case, model, force, wave, rao, motion_run, names, np.array(steps),
+                   np.array(times), np.array(comps), np.array(zetas))
+
+    def result(self, end: int) -> DriftResult:
+        """Results of the fit window ending at step ``end`` (``run.fit_periods`` long)."""
+        from .coefficients import harmonic_fit, settled_fit
+
+        case, model, wave = self.case, self.model, self.wave
+        n_fit = case.run.fit_periods * case.run.steps_per_period
+        sel = (self.steps > end - n_fit) & (self.steps <= end)
+        comps, zetas, times = self.comps[sel], self.zetas[sel], self.times[sel]
+        win = slice(end - n_fit, end)
+        _, motion = harmonic_fit(self.motion_run.t[win], self.motion_run.X[win], case.omega_e)
+        mean_comps = np.mean(comps, axis=0)
+        components = {k: mean_comps[i] for i, k in enumerate(self.names)}
+        # Periodic next to the body once settled; far out the front of the waves may still
+        # be passing at low frequency, so only the two waterline panels are checked.
+        n_up = len(model.grid.index("fs_up"))
+        settled_fit(times, zetas[:, n_up - 1 : n_up + 1], case.omega_e,
+                    "drift run (elevation at the waterline)")
+        # The force is quadratic in fields periodic at w_e: a mean and a 2 w_e harmonic (and
+        # a w_e one from a constant sway offset of the free body), once settled everywhere
+        # it looks (the mean potential's term sees the whole free surface).
+        settled_fit(times, np.sum(comps, axis=1), case.omega_e,
+                    "drift run (second-order force)", harmonics=2)
+        _, zeta_hat = harmonic_fit(times, zetas, case.omega_e)
+        x = model.grid.midpoints[model.fs_rows, 0]
+        spec = model.spec
+        k_up, _ = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
+        k_in = float(wave.k[0])
+        windows = fit_windows(model)
+        fit = fit_wave_field(x, zeta_hat, windows, 1.0, spec.hull.half_beam, k_in, k_up)
+        # The waves as they are in the uniform stream, by wave action from the local
+        # current in each window (the window mean of the amplitude ratio: the fit is a
+        # window mean).
+        W = self.force.fs_current
+        ratio = [np.mean(action_amplitude(W[(x >= lo) & (x <= hi)], spec.omega_e,
+                                          spec.current, spec.g, side))
+                 for (lo, hi), side in zip(windows, (-1, 1), strict=True)]
+        fit = replace(fit, reflection=fit.reflection / ratio[0],
+                      transmission=fit.transmission / ratio[1])
+        far = far_field_drift(fit, k_in, k_up, case.omega_e, case.current, case.rho, case.g)
+        return DriftResult(mean_comps.sum(axis=0), components, far, fit, self.rao, motion)
 
 
 def drift_record(case: Case, free: bool) -> dict:

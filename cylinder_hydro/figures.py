@@ -56,7 +56,7 @@ def _label(case: Case) -> str:
 
 
 def _save(fig, ax, title: str, ylabel: str, path: Path,
-          xlabel: str = r"$\omega_0\sqrt{R/g}$") -> Path:
+          xlabel: str = r"$\omega_0\sqrt{R/g}$", legend: str = "best") -> Path:
     """Label a figure (against w0 sqrt(R/g) by default), write it as PNG and close it."""
     import matplotlib.pyplot as plt
 
@@ -64,7 +64,7 @@ def _save(fig, ax, title: str, ylabel: str, path: Path,
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc=legend)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -210,3 +210,63 @@ def near_far_figure(out: str | Path, jobs: int = 0) -> Path:
                 label="momentum flux" if i == 0 else None)
     return _save(fig, ax, "Drift force, restrained body: near and far field",
                  r"$\bar F_x/(\rho g a^2)$", out / "drift_near_far_current.png", xlabel="Fn")
+
+
+#: (w0 sqrt(R/g), free) of the run-length figure, at Fn = 0.14.
+RUN_LENGTH_CASES = ((1.2, False), (1.0, False), (1.0, True), (0.8, True))
+#: Lengths (periods) of its runs without and with the damping zones.
+RUN_LENGTH_PERIODS = (26, 30)
+
+
+def _history(item: tuple[Case, bool]) -> list[tuple[int, float]]:
+    """(period, near / momentum flux) of every fit window of one run, nan where unsettled."""
+    from .drift import drift_history
+
+    case, free = item
+    return [(p, np.nan if r is None else r.mean_force[0] / r.far_field)
+            for p, r in drift_history(case, free=free)]
+
+
+def run_length_figure(out: str | Path, jobs: int = 0) -> Path:
+    """Write near field over momentum flux against the window's last period, Fn = 0.14.
+
+    For the cases of :data:`RUN_LENGTH_CASES`, without damping zones and with
+    :data:`cylinder_hydro.drift.DRIFT_ZONE` (docs/drift.md, sections 4 and 9): without
+    them the comparison moves with the run length and tau = 0.196 diverges; the
+    markers are the length :func:`cylinder_hydro.drift.drift_periods` sets.  Returns
+    the path.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .drift import DRIFT_ZONE, drift_case
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    items = [(drift_case(w, 0.14, periods, damping_zone=zone), free)
+             for w, free in RUN_LENGTH_CASES
+             for zone, periods in zip((0.0, DRIFT_ZONE), RUN_LENGTH_PERIODS, strict=True)]
+    histories = run_all(_history, items, jobs=jobs,
+                        label=lambda item: f"{_label(item[0])} zone={item[0].damping_zone}")
+    fig, ax = plt.subplots(figsize=(7, 4.4))
+    for i, (w, free) in enumerate(RUN_LENGTH_CASES):
+        color = f"C{i}"
+        name = rf"$\omega_0\sqrt{{R/g}}$ = {w:g}, {'free' if free else 'restrained'}"
+        for (case, _), history, style in zip(items[2 * i: 2 * i + 2], histories[2 * i: 2 * i + 2],
+                                             ("--", "-"), strict=True):
+            p, ratio = np.array(history).T
+            zoned = case.damping_zone > 0
+            ax.plot(p, ratio, style, color=color, lw=1.6 if zoned else 1.0,
+                    label=name if zoned else None)
+            if zoned:
+                default = drift_case(w, 0.14).run.periods
+                ax.plot(default, ratio[p == default], "o", color=color)
+    ax.axhspan(0.95, 1.05, color="0.9", zorder=0)
+    ax.set_ylim(0.75, 1.15)
+    ax.plot([], [], "k--", lw=1.0, label="without damping zones")
+    ax.plot([], [], "ko", label="run length of drift_periods")
+    return _save(fig, ax, "Near field / momentum flux at Fn = 0.14, by fit window",
+                 "near / far", out / "drift_run_length.png",
+                 xlabel="last period of the 3-period fit window", legend="lower left")

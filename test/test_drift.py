@@ -17,6 +17,7 @@ from cylinder_hydro.drift import (
     SecondOrderForce,
     WaveFieldFit,
     drift_case,
+    drift_history,
     drift_run,
     far_field_drift,
     fit_windows,
@@ -214,6 +215,33 @@ def test_drift_run_waits_until_the_slowest_wave_is_in_the_damping_zone(fn, omega
     assert min(reach) * (start - 2 * np.pi / w) / start < 1.0
     if fn == 0.0:
         assert run.periods == 14  # 4 ramp + 3.5 wavelengths at 2 periods each + 3 fit
+
+
+def test_drift_history_ends_with_the_drift_run():
+    history = _history_of(1.2, 0.0)
+    assert [p for p, _ in history] == list(range(7, 15))  # ramp 4 + fit 3 .. 14
+    last = history[-1][1]
+    assert np.array_equal(last.mean_force, _drift(1.2, 0.0, False).mean_force)
+    assert last.far_field == _drift(1.2, 0.0, False).far_field
+
+
+@cache
+def _history_of(omega, fn, periods=None, zone=None):
+    kw = {} if zone is None else {"damping_zone": zone}
+    return drift_history(drift_case(omega, fn, periods, **kw))
+
+
+@pytest.mark.slow
+def test_damping_zones_keep_tau_0_196_bounded_and_the_comparison_steady():
+    # Without zones the upstream corner grows at tau = 0.196 (Fn = 0.14, w0 = 1.2) and the
+    # windows after period 16 are refused as unsettled; with them every window from the
+    # drift_periods length (19) to 30 periods is within 5 % (docs/drift.md, section 9).
+    without = dict(_history_of(1.2, 0.14, 26, 0.0))
+    assert without[26] is None and without[14] is not None
+    with_zones = dict(_history_of(1.2, 0.14, 30))
+    start = drift_case(1.2, 0.14).run.periods
+    ratios = [with_zones[p].mean_force[0] / with_zones[p].far_field for p in range(start, 31)]
+    assert max(abs(r - 1) for r in ratios) < 0.05, ratios
 
 
 def test_fit_windows_refuse_the_damping_zones():
