@@ -150,7 +150,7 @@ def test_near_field_equals_momentum_flux_with_current(fn, free):
 
 def test_near_field_consistent_to_u_squared_closes_the_gap_at_fn_0_14():
     # Eq. (13) alone is 17 % below the momentum flux here (measured 0.825); with the mean
-    # second-order potential and the set-up strip 0.997 (docs/drift.md, sections 2, 9).
+    # second-order potential and the set-up strip 1.001 (docs/drift.md, sections 2, 9).
     res = _drift(1.0, 0.14, False)
     c = res.components
     without = res.mean_force[0] - c["mean_potential"][0] - c["setup"][0]
@@ -179,7 +179,7 @@ def test_far_field_waves_conserve_wave_action(fn, omega):
 
 #: Measured misses (docs/drift.md, sections 5 and 9), each with its reason.
 CURRENT_FAILURES = {
-    (0.14, 0.8, True): "free body near heave resonance: near/far 0.947, a gap of 0.032 of "
+    (0.14, 0.8, True): "free body near heave resonance: near/far 0.948, a gap of 0.031 of "
                        "1/2 rho g that grows as Fn^3.2 from Fn = 0.07 (the O(U^3) the "
                        "near field leaves out) on a drift that is small here",
 }

@@ -68,25 +68,42 @@ def test_force_weights_equal_the_solve(model, problem):
     assert np.all(W[:, problem.dirichlet] == 0.0)
 
 
-def test_horizontal_force_equals_the_momentum_identity():
-    # The double-body Phi ignores the bottom (Phi_z != 0 there) and is not U x on the
-    # truncation planes: the identity holds as both recede. Measured 2.5 % apart at
-    # 3 wavelengths and 10 R depth, 0.85 % at 40 R, 0.28 % at 6 wavelengths and 40 R.
-    grid_spec = GridSpec(domain_wavelengths=6.0, n_fs_upstream=240, min_depth=40.0)
+def _test_flux_force(wavelengths, depth):
+    """Force of a drift-like free-surface and hull flux, with net inflow, on one domain."""
+    grid_spec = GridSpec(domain_wavelengths=wavelengths, n_fs_upstream=int(40 * wavelengths),
+                         min_depth=depth)
     model = TimeDomainModel(Case.nondimensional(1.0, 0.14, grid=grid_spec).model_spec())
     problem = MeanPotential(model.grid, model.pressure, model.influence)
-    grid, P, rho = model.grid, model.pressure, model.spec.rho
-    U, r = model.spec.current, model.spec.hull.radius
+    grid, P, r = model.grid, model.pressure, model.spec.hull.radius
     fs = grid.free_surface
     x = grid.midpoints[fs, 0]
-    # A free-surface flux like the drift's (near the body, nonzero net flux) and the hull
-    # flux of a swaying and heaving body.
     flux = np.zeros(grid.size)
     flux[fs] = np.exp(-(((np.abs(x) - r) / (2 * r)) ** 2)) * (1.0 + np.sin(2 * x / r))
     theta = np.arctan2(P.points[:, 1], P.points[:, 0])
     flux[P.rows] = 0.3 * np.cos(theta) + 0.2 * np.sin(2 * theta)
-    psi, _ = problem.solve(flux[problem.neumann])
-    fx = problem.force(psi)[0]
+    return problem.force(problem.solve(flux[problem.neumann])[0]), model, problem, flux
+
+
+def test_vertical_force_converges_with_the_domain():
+    # The net inflow leaves as a line source in deep water: with that far field Fz is
+    # within 1.1 % between 6 wavelengths / 40 R and 12 / 80 R (-76.5, -75.7 N/m); with
+    # psi = 0 on the truncations and psi_n = 0 on the bottom it was 22 % (-120.9, -98.6).
+    near, far = _test_flux_force(6.0, 40.0)[0][1], _test_flux_force(12.0, 80.0)[0][1]
+    assert abs(near - far) < 0.02 * abs(far), (near, far)
+
+
+def test_horizontal_force_equals_the_momentum_identity():
+    # The identity assumes the deep-water far field, the net flux leaving as a line
+    # source: with it the solve meets the identity within 0.12 % at 3 wavelengths and
+    # 10 R depth (0.04 % at 40 R, 0.00 % at 6 wavelengths and 40 R). With psi = 0 on the
+    # truncations and psi_n = 0 on the bottom instead it was 2.5 % apart here (0.85 %,
+    # 0.28 %): the far field that the identity tells apart.
+    force, model, problem, flux = _test_flux_force(3.0, 10.0)
+    grid, P, rho = model.grid, model.pressure, model.spec.rho
+    U = model.spec.current
+    fs = grid.free_surface
+    x = grid.midpoints[fs, 0]
+    fx = force[0]
     W = model.flow.velocity(np.column_stack([x, 0 * x]))[:, 0]
     identity = -rho * (np.sum((W - U) * flux[fs] * grid.lengths[fs])
                        + np.sum((P.velocity[:, 0] - U) * flux[P.rows] * P.lengths))
