@@ -90,19 +90,20 @@ def _add_resolution(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=_int_range(0), default=1, help="processes (0 = all cores)")
 
 
+def _physics(args) -> dict:
+    """Return the keywords of Case.nondimensional that the physics and scheme options set."""
+    return {"radius": args.radius, "g": args.g, "rho": args.rho,
+            "hull": Hull(args.radius, args.draft_ratio * args.radius),
+            "fs_condition": args.fs_condition, "scheme": args.scheme}
+
+
 def _case(args, fn: float, omega: float) -> Case:
-    hull = Hull(args.radius, args.draft_ratio * args.radius)
     return Case.nondimensional(
         omega,
         fn,
-        radius=args.radius,
-        g=args.g,
-        hull=hull,
-        rho=args.rho,
-        fs_condition=args.fs_condition,
         grid=GridSpec(fs_refinement=args.fs_refinement).scaled(args.panel_scale),
         run=RunSettings(steps_per_period=args.steps_per_period, periods=args.periods),
-        scheme=args.scheme,
+        **_physics(args),
     )
 
 
@@ -153,12 +154,8 @@ def _drift(args) -> int:
     free = args.body == "free"
     grid = replace(DRIFT_GRID, fs_refinement=args.fs_refinement).scaled(args.panel_scale)
     run = replace(DRIFT_RUN, steps_per_period=args.steps_per_period)
-    cases = [
-        drift_case(w, fn, args.periods, grid=grid, run=run, radius=args.radius, g=args.g,
-                   hull=Hull(args.radius, args.draft_ratio * args.radius), rho=args.rho,
-                   fs_condition=args.fs_condition, scheme=args.scheme)
-        for fn in args.fn for w in args.omega
-    ]
+    cases = [drift_case(w, fn, args.periods, grid=grid, run=run, **_physics(args))
+             for fn in args.fn for w in args.omega]
     for c in cases:
         c.model_spec()  # validates the rest before any work starts, as _cases
     records = run_all(drift_item, [(c, free) for c in cases], jobs=args.jobs,

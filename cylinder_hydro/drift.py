@@ -650,6 +650,8 @@ class _RunRecord:
     times: np.ndarray
     comps: np.ndarray  # (n, n_terms, 2), terms in the order of names
     zetas: np.ndarray  # (n, n_fs), the model potential's elevation
+    windows: tuple  # fit_windows of the model
+    action: list  # window mean of action_amplitude, upstream and downstream
 
     @classmethod
     def of(cls, case, free, model, coefficients, mass, first_step: int) -> _RunRecord:
@@ -679,8 +681,16 @@ class _RunRecord:
 
         with np.errstate(all="ignore"):  # a diverging run is reported by settled_fit
             motion_run = coupled_run(model, case, wave, eom, free=free, callback=record)
+        # The waves as they are in the uniform stream, by wave action from the local
+        # current in each window (the window mean of the amplitude ratio: the fit is a
+        # window mean).
+        spec, x, W = model.spec, model.grid.midpoints[model.fs_rows, 0], force.fs_current
+        windows = fit_windows(model)
+        action = [np.mean(action_amplitude(W[(x >= lo) & (x <= hi)], spec.omega_e,
+                                           spec.current, spec.g, side))
+                  for (lo, hi), side in zip(windows, (-1, 1), strict=True)]
         return cls(case, model, force, wave, rao, motion_run, names, np.array(steps),
-                   np.array(times), np.array(comps), np.array(zetas))
+                   np.array(times), np.array(comps), np.array(zetas), windows, action)
 
     def result(self, end: int) -> DriftResult:
         """Results of the fit window ending at step ``end`` (``run.fit_periods`` long)."""
@@ -709,17 +719,9 @@ class _RunRecord:
         spec = model.spec
         k_up, _ = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
         k_in = float(wave.k[0])
-        windows = fit_windows(model)
-        fit = fit_wave_field(x, zeta_hat, windows, 1.0, spec.hull.half_beam, k_in, k_up)
-        # The waves as they are in the uniform stream, by wave action from the local
-        # current in each window (the window mean of the amplitude ratio: the fit is a
-        # window mean).
-        W = self.force.fs_current
-        ratio = [np.mean(action_amplitude(W[(x >= lo) & (x <= hi)], spec.omega_e,
-                                          spec.current, spec.g, side))
-                 for (lo, hi), side in zip(windows, (-1, 1), strict=True)]
-        fit = replace(fit, reflection=fit.reflection / ratio[0],
-                      transmission=fit.transmission / ratio[1])
+        fit = fit_wave_field(x, zeta_hat, self.windows, 1.0, spec.hull.half_beam, k_in, k_up)
+        fit = replace(fit, reflection=fit.reflection / self.action[0],
+                      transmission=fit.transmission / self.action[1])
         far = far_field_drift(fit, k_in, k_up, case.omega_e, case.current, case.rho, case.g)
         return DriftResult(mean_comps.sum(axis=0), components, far, fit, self.rao, motion)
 
