@@ -16,8 +16,8 @@ O(U^2 a^2) terms beyond the paper that make it consistent to O(U^2) (docs/drift.
 section 2): the mean second-order potential's -rho int grad Phi . grad <phi2> n ds
 (:mod:`cylinder_hydro.mean_potential`; up to 25 % of the drift at Fn = 0.14) and the
 strip up to the steady set-up zeta0 at the waterline,
-zeta0 (<p2> + <zeta_r dp1/dz>) n / |t_z| per waterline.  Its time average is the mean
-drift force.
+zeta0 (<p2 + X . grad p1> + <zeta_r dp1/dz>) n / |t_z| per waterline, with the turn of
+the hull over it in Fz.  Its time average is the mean drift force.
 
 Far field: the scattered wave on the free surface is fitted by one outgoing wave on
 each side, and its amplitude carried by wave action from the local double-body current
@@ -203,7 +203,8 @@ class SecondOrderForce:
         fs_points = np.column_stack([grid.midpoints[fs, 0], np.zeros(len(fs))])
         W_fs = model.flow.velocity(fs_points)[:, 0]
         self.fs_current = W_fs
-        Pzz_fs = model.flow.hessian(fs_points)[:, 1, 1]
+        H_fs = model.flow.hessian(fs_points)
+        Pzz_fs = H_fs[:, 1, 1]
         psi_weights = MeanPotential(grid, P, model.influence).force_weights()
         w_G = psi_weights[:, fs] @ self._dx[fs][:, fs].toarray()  # (2, n_fs), on G
         # On the products (zeta phi_x, phi_x^2, phi_z^2, zeta q) of the free-surface fields:
@@ -215,10 +216,16 @@ class SecondOrderForce:
                                for f in ([0, 1, 2, 0], [1, 1, 2, 3]))
         hull_w = psi_weights[:, model.hull_rows]  # (2, n_hull), on psi_n
         # The steady set-up zeta0 = (U^2 - |grad Phi|^2) / (2 g) at the waterline: the strip
-        # up to it adds zeta0 (<p2> + <zeta_r dp1/dz>) n / |t_z|, with p2 = -rho |grad phi|^2
-        # / 2 and dp1/dz = -rho q there, extrapolated from the two panels next to the hull.
+        # up to it adds zeta0 (<p2 + X . grad p1> + <zeta_r dp1/dz>) n / |t_z|, with
+        # p2 = -rho |grad phi|^2 / 2, grad p1 = -rho (r, q), r = phi_xt + Phi_xx phi_x
+        # + Phi_xz phi_z and q = dp1/dz / -rho there (grad Phi = 0), extrapolated from the
+        # two panels next to the hull.
         zeta0 = (spec.current**2 - np.sum(wl_W**2, axis=1)) / (2.0 * self.g)
         self._setup_weights = (zeta0[:, None] * wl_factor) * self.rho  # (2 waterlines, 2)
+        # The hull turns over the strip: n ds/dz = (-+1, -(z - zc)/|x|) changes by
+        # (0, -R^2/c^3) per metre up, which on the strip of height zeta0 + zeta_r adds
+        # 1/2 rho g zeta0 <zeta_r^2> (0, -R^2/c^3) per waterline (Fz only).
+        self._setup_turn = -0.5 * self.rho * self.g * zeta0 * r**2 / c**3  # (2 waterlines,)
         # phi_x, phi_z, q on the two panels next to each waterline, as indices into the
         # free-surface block [zeta, phi_x, phi_z, q] and their extrapolation weights.
         at = np.array([np.flatnonzero(fs == i)[0] for i in wl])
@@ -248,7 +255,7 @@ class SecondOrderForce:
                        for i in range(2)],
             "wl_t": phi_t[wl], "wl_x": self._dx[wl] @ phi0,
             "fs_t": phi_t[fs], "fs_x": self._dx[fs] @ phi0, "fs_z": phin0[fs],
-            "fs_zt": phin_t[fs], "fs_xz": self._dx[fs] @ phin0,
+            "fs_zt": phin_t[fs], "fs_xz": self._dx[fs] @ phin0, "fs_xt": self._dx[fs] @ phi_t,
         }
         # ... and on the incident values 't', 'x', 'z', 'xt', 'zt', 'xz' (stacked in that
         # order) at the hull points, the four waterline columns and the free-surface panels.
@@ -264,13 +271,14 @@ class SecondOrderForce:
         incident = {"grad": [key("x", h), key("z", h)], "grad_t": [key("xt", h), key("zt", h)],
                     "wl_t": key("t", w_part), "wl_x": key("x", w_part),
                     "fs_t": key("t", f_part), "fs_x": key("x", f_part), "fs_z": key("z", f_part),
-                    "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part)}
+                    "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part),
+                    "fs_xt": key("xt", f_part)}
 
         # The fields: grad phi (2 n_hull rows), the linear waterline elevation
         # -(phi_t + W phi_x) / g (2), sum_p n ds . grad p1 with
         # grad p1 = -rho (grad phi_t + H_s grad phi + H_phi V) (4, [k, j] of F_k = sum_j X_j),
-        # the mean potential's hull data, weighted (4, the same [k, j]), and on the free
-        # surface zeta, phi_x, phi_z, q (4 n_fs).
+        # the mean potential's hull data, weighted (4, the same [k, j]), r at the two
+        # waterlines (2), and on the free surface zeta, phi_x, phi_z, q (4 n_fs).
         tt_nn = np.einsum("pi,pj->pij", t, t) - np.einsum("pi,pj->pij", nrm, nrm)
         tn = np.einsum("pi,pj->pij", t, nrm)
         tt_nn_v = np.einsum("pij,pj->pi", tt_nn, V)
@@ -299,7 +307,9 @@ class SecondOrderForce:
             psi_hull = [sp.csr_matrix(hull_w[k] * nrm[:, j]) @ a
                         - sp.csr_matrix(hull_w[k] * t[:, j]) @ b
                         for k in range(2) for j in range(2)]
-            return canonical_csr(sp.vstack([gx, gz, *zeta, *motion, *psi_hull, zeta_fs,
+            r_fs = f["fs_xt"] + diag(H_fs[:, 0, 0]) @ f["fs_x"] + diag(H_fs[:, 0, 1]) @ f["fs_z"]
+            r_wl = [sp.csr_matrix(w) @ r_fs[at[2 * j : 2 * j + 2]] for j, w in enumerate(wl_w)]
+            return canonical_csr(sp.vstack([gx, gz, *zeta, *motion, *psi_hull, *r_wl, zeta_fs,
                                             f["fs_x"], f["fs_z"], q]))
 
         self._state_rows = rows(state)
@@ -362,11 +372,13 @@ class SecondOrderForce:
         motion = y[h2 + 2 : h2 + 6].reshape(2, 2) @ X
         steady = (self._steady @ X) @ X
         # Mean potential: the integrand whose time mean is -rho int grad Phi . grad <phi2> n ds.
-        fs = y[h2 + 10 :]
+        fs = y[h2 + 12 :]
         mean_potential = (self._fs_products @ (fs[self._fs_pairs[0]] * fs[self._fs_pairs[1]])
                           + y[h2 + 6 : h2 + 10].reshape(2, 2) @ X + (self._psi_steady @ X) @ X)
         px, pz, q = (fs[self._setup_rows] * self._setup_extrapolation).reshape(3, 2, 2).sum(-1)
-        setup = (-(0.5 * (px * px + pz * pz) + zr * q)) @ self._setup_weights
+        r = y[h2 + 10 : h2 + 12]
+        setup = (-(0.5 * (px * px + pz * pz) + (zr + X[1]) * q + X[0] * r)) @ self._setup_weights
+        setup[1] += (zr * zr) @ self._setup_turn
         return {"quadratic": quadratic, "motion": motion, "steady": steady,
                 "waterline": waterline, "mean_potential": mean_potential, "setup": setup}
 
@@ -540,19 +552,30 @@ def fit_windows(model: TimeDomainModel, near: float = 0.75, far: float = 2.5):
     return ((-c - far * lu, -c - near * lu), (c + near * ld, c + far * ld))
 
 
+def wave_momentum_flux(b2: float, kappa: float, omega_e: float, current: float,
+                       rho: float, g: float) -> float:
+    """Mean momentum flux (N/m) of one wave of squared amplitude ``b2`` (m^2) in the stream.
+
+    |b|^2 (rho g / 4 + sign(kappa) rho U sigma / 2), kappa (rad/m) the wave number of
+    exp(i (w t - kappa x)), sigma = |w - kappa U| the intrinsic frequency, the mean
+    mass flux eliminated (module docstring; docs/drift.md, section 3).
+    """
+    sigma = abs(omega_e - kappa * current)
+    return b2 * (0.25 * rho * g + 0.5 * np.sign(kappa) * rho * current * sigma)
+
+
 def far_field_drift(
     fit: WaveFieldFit, k_in: float, k_refl: float, omega_e: float, current: float,
     rho: float, g: float,
 ) -> float:
     """Mean horizontal force per a^2 (N/m per m^2) from the momentum flux of the fitted waves.
 
-    M = |b|^2 (rho g / 4 + sign rho U sigma / 2) per wave; F = M(upstream) - M(downstream),
-    upstream the incident (|b| = 1) and the reflected wave, downstream the transmitted one.
+    F = M(upstream) - M(downstream) (:func:`wave_momentum_flux`), upstream the incident
+    (|b| = 1) and the reflected wave, downstream the transmitted one.
     """
 
     def flux(b2, kappa):
-        sigma = abs(omega_e - kappa * current)
-        return b2 * (0.25 * rho * g + 0.5 * np.sign(kappa) * rho * current * sigma)
+        return wave_momentum_flux(b2, kappa, omega_e, current, rho, g)
 
     up = flux(1.0, k_in) + flux(abs(fit.reflection) ** 2, -k_refl)
     down = flux(abs(fit.transmission) ** 2, k_in)

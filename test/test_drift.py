@@ -179,9 +179,9 @@ def test_far_field_waves_conserve_wave_action(fn, omega):
 
 #: Measured misses (docs/drift.md, sections 5 and 9), each with its reason.
 CURRENT_FAILURES = {
-    (0.14, 0.8, True): "free body near heave resonance: near/far 0.948, a gap of 0.031 of "
-                       "1/2 rho g that grows as Fn^3.2 from Fn = 0.07 (the O(U^3) the "
-                       "near field leaves out) on a drift that is small here",
+    (0.14, 0.8, True): "free body near heave resonance: near/far 0.928, a gap of 0.044 of "
+                       "1/2 rho g on a small drift; sway in current is inconsistent at "
+                       "O(U) (test_drift_forced), not found",
 }
 
 

@@ -188,17 +188,22 @@ def _plain_second_order_force(force, model, wave, t, X):
         zr.append(zeta - X[1] - X @ (2 * Q[0] - Q[1]) / g)
     n_wl = -np.array([[-c, -model.spec.hull.centre_z], [c, -model.spec.hull.centre_z]])
     terms["waterline"] = 0.5 * rho * g * np.array(zr) ** 2 @ (n_wl / c)
-    # The set-up strip: zeta0 (-rho |grad phi|^2 / 2 - rho zeta_r q) at each waterline.
-    setup = []
+    # The set-up strip: zeta0 (p2 + X . grad p1 + zeta_r dp1/dz) at each waterline.
+    setup, turn = [], []
     for (side, sign), z_r in zip(((model.grid.index("fs_up")[-2:], -1.0),
                                   (model.grid.index("fs_down")[:2], 1.0)), zr, strict=True):
         xs = model.grid.midpoints[side, 0]
         w = fornberg_weights(sign * c, xs, 0)
         dw = wave.derivatives(xs, 0 * xs, t)
         pts = np.column_stack([xs, 0 * xs])
-        Wx, Pzz = model.flow.velocity(pts)[:, 0], model.flow.hessian(pts)[:, 1, 1]
-        px = w @ ((force._dx @ st.phi[0])[side] + dw["x"])
-        pz = w @ (st.phin[0, side] + dw["z"])
+        Wx, Hs = model.flow.velocity(pts)[:, 0], model.flow.hessian(pts)
+        Pzz = Hs[:, 1, 1]
+        px_side = (force._dx @ st.phi[0])[side] + dw["x"]
+        pz_side = st.phin[0, side] + dw["z"]
+        px, pz = w @ px_side, w @ pz_side
+        # grad p1 = -rho (r, q) at the waterline (grad Phi = 0 there).
+        r = w @ ((force._dx @ phi_t)[side] + dw["xt"] + Hs[:, 0, 0] * px_side
+                 + Hs[:, 0, 1] * pz_side)
         q = w @ (np.tensordot(dt1, st.phin[: len(dt1), side], axes=1) + dw["zt"]
                  + Wx * ((force._dx @ st.phin[0])[side] + dw["xz"]) + Pzz * (st.phin[0, side]
                                                                            + dw["z"]))
@@ -206,8 +211,11 @@ def _plain_second_order_force(force, model, wave, t, X):
         for delta in (0.01 * c, 0.02 * c):
             V.append(model.flow.velocity(np.array([[sign * (c + delta), 0.0]]))[0])
         zeta0 = (model.spec.current**2 - np.sum((2 * V[0] - V[1]) ** 2)) / (2 * g)
-        setup.append(zeta0 * rho * -(0.5 * (px**2 + pz**2) + z_r * q))
+        setup.append(zeta0 * rho * -(0.5 * (px**2 + pz**2) + z_r * q + X[0] * r + X[1] * q))
+        turn.append(-0.5 * rho * g * zeta0 * model.spec.hull.radius**2 / c**3 * z_r**2)
     terms["setup"] = np.array(setup) @ (n_wl / c)
+    # ... and the turn of the hull over the strip: 1/2 rho g zeta0 <zeta_r^2> d(n ds/dz)/dz.
+    terms["setup"][1] += sum(turn)
     # Mean potential: its boundary data from the fields, solved (no adjoint weights).
     fs = model.grid.free_surface
     x = model.grid.midpoints[fs, 0]

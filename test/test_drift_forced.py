@@ -1,0 +1,115 @@
+"""Forced motion without incident waves: the mean force of the radiated field alone.
+
+The body is driven in sway, heave or both at the encounter frequency, in the stream, and
+radiates waves on both sides.  Momentum conservation holds for any periodic motion (not
+only the free body's), so the near field (every term of eq. (13) and beyond,
+``SecondOrderForce``) must equal the momentum flux of the radiated waves
+(``wave_momentum_flux``), and the work the body does must leave as wave action.  This
+isolates the motion terms of the near field, which the diffraction runs only reach
+through the free body's RAOs.  docs/drift.md, section 9.
+"""
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+from cylinder_hydro.coefficients import harmonic_fit, ramp
+from cylinder_hydro.drift import (
+    SecondOrderForce,
+    action_amplitude,
+    drift_case,
+    fit_wave_field,
+    fit_windows,
+    wave_momentum_flux,
+)
+from cylinder_hydro.model import TimeDomainModel
+from cylinder_hydro.waves import outgoing_group_velocities, outgoing_wavenumbers
+
+HALF_RHO_G = 0.5 * 1025.0 * 9.81
+MODES = {"sway": (1.0, 0.0), "heave": (0.0, 1.0), "sway + i heave": (1.0, 1.0j)}
+
+
+@cache
+def _forced(fn: float, omega: float, mode: str):
+    """Near field, far field (over 1/2 rho g per m^2 of motion) and the power balance."""
+    case = drift_case(omega, fn)
+    model = TimeDomainModel(case.model_spec())
+    force = SecondOrderForce(model)
+    amplitude = np.array(MODES[mode])  # complex motion amplitude (m), exp(i w_e t)
+    run, w = case.run, case.omega_e
+    n = run.periods * run.steps_per_period
+    n_fit = run.fit_periods * run.steps_per_period
+    t = case.dt * np.arange(1, n + 1)
+    r, r_dot = ramp(t, run.ramp_periods * 2 * np.pi / w)
+    forcing = np.zeros(model.grid.size)
+    second, zetas, power = [], [], []
+    for i in range(n):
+        e = amplitude * np.exp(1j * w * t[i])
+        X, X_dot = (r[i] * e).real, (r[i] * 1j * w * e + r_dot[i] * e).real
+        forcing[:] = 0.0
+        model.body_forcing(X, X_dot, forcing)
+        F1 = model.pressure.integrate(model.step(forcing))
+        if i >= n - n_fit:
+            second.append(force.instantaneous(None, t[i], X, X_dot))
+            zetas.append(force.free_surface_elevation())
+            power.append(-F1 @ X_dot)  # work done on the fluid (W/m)
+    _, zeta_hat = harmonic_fit(t[n - n_fit:], np.array(zetas), w)
+    x = model.grid.midpoints[model.fs_rows, 0]
+    U, g, rho, c = case.current, case.g, case.rho, case.hull.half_beam
+    k_up, k_down = outgoing_wavenumbers(w, U, g)
+    windows = fit_windows(model)
+    fit = fit_wave_field(x, zeta_hat, windows, 1.0, c, k_down, k_up)
+    # The waves as they are in the uniform stream (wave action from the windows' current).
+    b2 = [(abs(b) / np.mean(action_amplitude(force.fs_current[(x >= lo) & (x <= hi)],
+                                              w, U, g, side))) ** 2
+          for b, (lo, hi), side in zip((fit.reflection, fit.transmission - 1.0), windows,
+                                       (-1, 1), strict=True)]
+    far = (wave_momentum_flux(b2[0], -k_up, w, U, rho, g)
+           - wave_momentum_flux(b2[1], k_down, w, U, rho, g))
+    # Frame energy flux of a wave: w_e times its action flux E (c_g + s U) / sigma.
+    c_g = outgoing_group_velocities(w, U, g)
+    sigma = (w + k_up * U, w - k_down * U)
+    energy = sum(0.5 * rho * g * b * w * abs(cg) / s
+                 for b, cg, s in zip(b2, c_g, sigma, strict=True))
+    near = np.mean(second, axis=0)[0]
+    return near / HALF_RHO_G, far / HALF_RHO_G, np.mean(power) / energy
+
+
+def test_motion_terms_at_zero_current_match_the_one_sided_wave_maker():
+    # Sway and heave a quarter period apart radiate mostly to one side (Ursell's wave
+    # maker): a drift of 0.38 of 1/2 rho g per m^2 with no incident wave.  Measured:
+    # near 0.3796, far 0.3798.
+    near, far, power = _forced(0.0, 0.8, "sway + i heave")
+    assert far > 0.3
+    assert near == pytest.approx(far, rel=0.01)
+    assert power == pytest.approx(1.0, abs=0.01)
+
+
+@pytest.mark.parametrize("fn", [0.07, 0.14])
+def test_forced_heave_in_current_near_field_equals_momentum_flux(fn):
+    # Measured near/far 1.004 (Fn = 0.07) and 0.988 (0.14), the current's share of the
+    # flux (the rho U sigma terms) 0.09 and 0.21 of 1/2 rho g: it is exercised.
+    near, far, power = _forced(fn, 0.8, "heave")
+    assert near == pytest.approx(far, rel=0.02)
+    assert power == pytest.approx(1.0, abs=0.01)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fn", [0.035, 0.07, 0.14])
+def test_forced_sway_in_current_radiates_the_work_done(fn):
+    # The first-order sway radiation in current is consistent: the work the body does
+    # leaves as wave action (measured 1.001 / 0.999 / 0.986 at Fn = 0.035 / 0.07 / 0.14).
+    _, _, power = _forced(fn, 0.8, "sway")
+    assert power == pytest.approx(1.0, abs=0.02)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "sway in current: near field 2.9 / 2.8 / 2.4 times the momentum flux at Fn = 0.035 / "
+    "0.07 / 0.14 (gap 0.050 / 0.113 / 0.286 of 1/2 rho g per m^2 of sway: O(U), grid-"
+    "independent); heave and the U = 0 wave maker agree; not found (docs/drift.md, 9)"))
+@pytest.mark.parametrize("fn", [0.035, 0.07, 0.14])
+def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
+    near, far, _ = _forced(fn, 0.8, "sway")
+    assert near == pytest.approx(far, rel=0.05)
