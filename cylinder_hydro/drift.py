@@ -537,6 +537,20 @@ def action_amplitude(W: np.ndarray, omega_e: float, current: float, g: float,
     return np.sqrt(flux(current) / flux(np.asarray(W, float)))
 
 
+def window_action(model: TimeDomainModel, fs_current: np.ndarray, windows) -> list[float]:
+    """Window means of :func:`action_amplitude`, upstream and downstream.
+
+    What the waves fitted in ``windows`` (:func:`fit_windows`) are divided by to give
+    them as they are in the uniform stream (the fit is a window mean, so is the ratio).
+    ``fs_current``: the double-body speed W (m/s) on the free-surface panels
+    (:attr:`SecondOrderForce.fs_current`).
+    """
+    spec, x = model.spec, model.grid.midpoints[model.fs_rows, 0]
+    return [float(np.mean(action_amplitude(fs_current[(x >= lo) & (x <= hi)], spec.omega_e,
+                                           spec.current, spec.g, side)))
+            for (lo, hi), side in zip(windows, (-1, 1), strict=True)]
+
+
 def fit_windows(model: TimeDomainModel, near: float = 0.75, far: float = 2.5):
     """Fit windows (m) from ``near`` to ``far`` wavelengths off the waterline on each side.
 
@@ -704,14 +718,8 @@ class _RunRecord:
 
         with np.errstate(all="ignore"):  # a diverging run is reported by settled_fit
             motion_run = coupled_run(model, case, wave, eom, free=free, callback=record)
-        # The waves as they are in the uniform stream, by wave action from the local
-        # current in each window (the window mean of the amplitude ratio: the fit is a
-        # window mean).
-        spec, x, W = model.spec, model.grid.midpoints[model.fs_rows, 0], force.fs_current
         windows = fit_windows(model)
-        action = [np.mean(action_amplitude(W[(x >= lo) & (x <= hi)], spec.omega_e,
-                                           spec.current, spec.g, side))
-                  for (lo, hi), side in zip(windows, (-1, 1), strict=True)]
+        action = window_action(model, force.fs_current, windows)
         return cls(case, model, force, wave, rao, motion_run, names, np.array(steps),
                    np.array(times), np.array(comps), np.array(zetas), windows, action)
 

@@ -17,11 +17,11 @@ import pytest
 from cylinder_hydro.coefficients import harmonic_fit, ramp
 from cylinder_hydro.drift import (
     SecondOrderForce,
-    action_amplitude,
     drift_case,
     fit_wave_field,
     fit_windows,
     wave_momentum_flux,
+    window_action,
 )
 from cylinder_hydro.model import TimeDomainModel
 from cylinder_hydro.waves import outgoing_group_velocities, outgoing_wavenumbers
@@ -61,10 +61,9 @@ def _forced(fn: float, omega: float, mode: str):
     windows = fit_windows(model)
     fit = fit_wave_field(x, zeta_hat, windows, 1.0, c, k_down, k_up)
     # The waves as they are in the uniform stream (wave action from the windows' current).
-    b2 = [(abs(b) / np.mean(action_amplitude(force.fs_current[(x >= lo) & (x <= hi)],
-                                              w, U, g, side))) ** 2
-          for b, (lo, hi), side in zip((fit.reflection, fit.transmission - 1.0), windows,
-                                       (-1, 1), strict=True)]
+    b2 = [(abs(b) / ratio) ** 2 for b, ratio in zip(
+        (fit.reflection, fit.transmission - 1.0),
+        window_action(model, force.fs_current, windows), strict=True)]
     far = (wave_momentum_flux(b2[0], -k_up, w, U, rho, g)
            - wave_momentum_flux(b2[1], k_down, w, U, rho, g))
     # Frame energy flux of a wave: w_e times its action flux E (c_g + s U) / sigma.
