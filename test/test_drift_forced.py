@@ -95,12 +95,13 @@ def test_forced_heave_in_current_near_field_equals_momentum_flux(fn):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fn", [0.035, 0.07, 0.14])
+@pytest.mark.parametrize("fn", [0.035, 0.07])
 def test_forced_sway_in_current_radiates_the_work_done(fn):
     # The first-order sway radiation in current is consistent: the work the body does
-    # leaves as wave action (measured 1.001 / 0.999 / 0.986 at Fn = 0.035 / 0.07 / 0.14).
+    # leaves as wave action (measured 1.001 / 0.999 at Fn = 0.035 / 0.07; 0.986 at 0.14,
+    # reported in docs/drift.md, section 9, not asserted at this 1 %).
     _, _, power = _forced(fn, 0.8, "sway")
-    assert power == pytest.approx(1.0, abs=0.02)
+    assert power == pytest.approx(1.0, abs=0.01)
 
 
 @pytest.mark.slow
