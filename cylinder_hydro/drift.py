@@ -159,9 +159,17 @@ class SecondOrderForce:
         n_hull, n, levels = len(P.points), grid.size, model.operators.levels
         self._n_hull = n_hull
         weights = P.normals * P.lengths[:, None]
-        # Free-surface x-derivative (all panels), for the elevation.
+        # Free-surface x-derivative (all panels), for the elevation: at the ends of each
+        # segment it takes phi's corner value from the hull or the vertical boundary.
         self._dx = (segment_derivative(grid, "fs_up", 1)
                     + segment_derivative(grid, "fs_down", 1)).tocsr()
+        # The x-derivative of what is known on the free-surface panels alone (phi_n, the mean
+        # potential's G), one-sided at the segment ends: phi_n on the hull is not phi_z, and
+        # G has no value beyond the free surface (a zero corner value there puts a spurious
+        # source of the size of G at the waterline, which a swaying hull makes large).
+        self._dx_fs = sp.block_diag(
+            [derivative_matrix(grid.midpoints[grid.index(name), 0], 1)
+             for name in ("fs_up", "fs_down")]).tocsr()
         hull = spec.hull
         c, zc, r = hull.half_beam, hull.centre_z, hull.radius
         up, down = grid.index("fs_up"), grid.index("fs_down")
@@ -206,7 +214,26 @@ class SecondOrderForce:
         H_fs = model.flow.hessian(fs_points)
         Pzz_fs = H_fs[:, 1, 1]
         psi_weights = MeanPotential(grid, P, model.influence).force_weights()
-        w_G = psi_weights[:, fs] @ self._dx[fs][:, fs].toarray()  # (2, n_fs), on G
+        # The data conserve mass: what flows into the hull is the Stokes transport that the
+        # surface layer carries at the waterline (an identity of harmonic phi), so over the
+        # hull and the free surface out to a distance a the net flux is G(a) - G(-a).  The
+        # discretisation does not quite conserve it at the corner, where a swaying
+        # wall-sided hull makes phi's second derivatives log-singular; the imbalance q would
+        # act as a line source, whose force in the stream is rho U q (all of the
+        # forced-sway near/far gap, docs/drift.md section 9).  So it is taken off the data,
+        # half on the free-surface panel at each waterline: F = w . d - c l(d), l the net
+        # flux within half a wavelength of the waterlines less G's difference there (far
+        # enough for G to be smooth, near enough to stay off damping zones and truncations).
+        lengths = grid.lengths
+        c_wl = 0.5 * (psi_weights[:, up[-1]] / lengths[up[-1]]
+                      + psi_weights[:, down[0]] / lengths[down[0]])
+        k_up, k_down = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
+        x_fs = grid.midpoints[fs, 0]
+        inside = (x_fs > -c - np.pi / k_up) & (x_fs < c + np.pi / k_down)
+        ends = np.zeros(len(fs))
+        ends[[np.flatnonzero(inside)[0], np.flatnonzero(inside)[-1]]] = -1.0, 1.0
+        w_G = ((psi_weights[:, fs] - np.outer(c_wl, lengths[fs] * inside)) @ self._dx_fs.toarray()
+               + np.outer(c_wl, ends))  # (2, n_fs), on G
         # On the products (zeta phi_x, phi_x^2, phi_z^2, zeta q) of the free-surface fields:
         # G = zeta phi_x - W (|grad phi|^2 / 2 + zeta q) / g.
         w_W = w_G * (W_fs / self.g)
@@ -214,7 +241,7 @@ class SecondOrderForce:
         panel = np.tile(np.arange(len(fs)), 4)
         self._fs_pairs = tuple(np.repeat(f, len(fs)) * len(fs) + panel
                                for f in ([0, 1, 2, 0], [1, 1, 2, 3]))
-        hull_w = psi_weights[:, model.hull_rows]  # (2, n_hull), on psi_n
+        hull_w = psi_weights[:, model.hull_rows] - np.outer(c_wl, P.lengths)  # on psi_n
         # The steady set-up zeta0 = (U^2 - |grad Phi|^2) / (2 g) at the waterline: the strip
         # up to it adds zeta0 (<p2 + X . grad p1> + <zeta_r dp1/dz>) n / |t_z|, with
         # p2 = -rho |grad phi|^2 / 2, grad p1 = -rho (r, q), r = phi_xt + Phi_xx phi_x
@@ -255,7 +282,7 @@ class SecondOrderForce:
                        for i in range(2)],
             "wl_t": phi_t[wl], "wl_x": self._dx[wl] @ phi0,
             "fs_t": phi_t[fs], "fs_x": self._dx[fs] @ phi0, "fs_z": phin0[fs],
-            "fs_zt": phin_t[fs], "fs_xz": self._dx[fs] @ phin0, "fs_xt": self._dx[fs] @ phi_t,
+            "fs_zt": phin_t[fs], "fs_xz": self._dx_fs @ phin0[fs], "fs_xt": self._dx[fs] @ phi_t,
         }
         # ... and on the incident values 't', 'x', 'z', 'xt', 'zt', 'xz' (stacked in that
         # order) at the hull points, the four waterline columns and the free-surface panels.

@@ -148,6 +148,15 @@ def test_near_field_equals_momentum_flux_with_current(fn, free):
     assert res.mean_force[0] == pytest.approx(res.far_field, rel=0.05)
 
 
+def test_free_body_near_heave_resonance_in_current():
+    # The worst free-body point until the sixth session (0.928): its gap came with the
+    # sway, whose mean-potential data did not conserve mass at the waterline
+    # (test_drift_forced; docs/drift.md, section 9).  Measured 0.996.
+    res = _drift(0.8, 0.14, True)
+    assert abs(res.rao[0]) > 0.3  # the body sways
+    assert res.mean_force[0] == pytest.approx(res.far_field, rel=0.05)
+
+
 def test_near_field_consistent_to_u_squared_closes_the_gap_at_fn_0_14():
     # Eq. (13) alone is 17 % below the momentum flux here (measured 0.825); with the mean
     # second-order potential and the set-up strip 1.001 (docs/drift.md, sections 2, 9).
@@ -177,19 +186,9 @@ def test_far_field_waves_conserve_wave_action(fn, omega):
     assert _action_balance(drift_run(case), case) == pytest.approx(1.0, abs=0.05)
 
 
-#: Measured misses (docs/drift.md, sections 5 and 9), each with its reason.
-CURRENT_FAILURES = {
-    (0.14, 0.8, True): "free body near heave resonance: near/far 0.928, a gap of 0.044 of "
-                       "1/2 rho g on a small drift; sway in current is inconsistent at "
-                       "O(U) (test_drift_forced), not found",
-}
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(("fn", "omega", "free"), [
-    pytest.param(fn, w, free, marks=pytest.mark.xfail(
-        strict=True, reason=CURRENT_FAILURES[(fn, w, free)]))
-    if (fn, w, free) in CURRENT_FAILURES else pytest.param(fn, w, free)
+    (fn, w, free)
     for fn in (-0.035, 0.035, 0.07, 0.105, 0.14) for w in (0.5, 0.8, 1.0, 1.2, 1.5)
     for free in (False, True)
     if (fn, w) != (0.14, 1.5)  # tau = 0.254: no upstream wave
@@ -234,10 +233,12 @@ def _history_of(omega, fn, periods=None, zone=None):
 @pytest.mark.slow
 def test_damping_zones_keep_tau_0_196_bounded_and_the_comparison_steady():
     # Without zones the upstream corner grows at tau = 0.196 (Fn = 0.14, w0 = 1.2) and the
-    # windows after period 16 are refused as unsettled; with them every window from the
-    # drift_periods length (19) to 30 periods is within 5 % (docs/drift.md, section 9).
+    # windows after period 13 are refused as unsettled (after 16 until the sixth session:
+    # the mean potential's data now take G at the outermost panels by one-sided
+    # differences, so the growth reaches the force record sooner); with them every window
+    # from the drift_periods length (19) to 30 periods is within 5 % (docs/drift.md, 9).
     without = dict(_history_of(1.2, 0.14, 26, 0.0))
-    assert without[26] is None and without[14] is not None
+    assert without[26] is None and without[13] is not None
     with_zones = dict(_history_of(1.2, 0.14, 30))
     start = drift_case(1.2, 0.14).run.periods
     ratios = [with_zones[p].mean_force[0] / with_zones[p].far_field for p in range(start, 31)]
@@ -272,8 +273,8 @@ def test_restrained_near_field_follows_aranha():
 
 #: Measured misses of the 2 % (docs/drift.md, section 6): O(tau^2) departures of the near
 #: field, consistent to O(U^2), from a formula first order in tau.
-ARANHA_FAILURES = {(0.07, 1.0): "measured 3.0 % above (tau = 0.075)",
-                   (0.07, 1.2): "measured 5.1 % above (tau = 0.091)"}
+ARANHA_FAILURES = {(0.07, 1.0): "measured 3.5 % above (tau = 0.075)",
+                   (0.07, 1.2): "measured 5.3 % above (tau = 0.091)"}
 
 
 @pytest.mark.slow
@@ -285,5 +286,5 @@ ARANHA_FAILURES = {(0.07, 1.0): "measured 3.0 % above (tau = 0.075)",
 def test_restrained_near_field_follows_aranha_to_fn_0_07(fn, omega):
     # Aranha's weak-current formula, first order in tau, deep water, body heading into the
     # waves relative to the water (docs/drift.md, sections 6 and 9): measured within
-    # 1.6 % at |Fn| = 0.035 (tau <= 0.044) and 0.9-1.1 % at Fn = 0.07 up to w0 = 0.8.
+    # 1.3 % at |Fn| = 0.035 (tau <= 0.044) and 0.3-1.8 % at Fn = 0.07 up to w0 = 0.8.
     assert _drift(omega, fn, False).mean_force[0] == pytest.approx(_aranha(omega, fn), rel=0.02)

@@ -9,6 +9,7 @@ isolates the motion terms of the near field, which the diffraction runs only rea
 through the free body's RAOs.  docs/drift.md, section 9.
 """
 
+from dataclasses import replace
 from functools import cache
 
 import numpy as np
@@ -31,9 +32,14 @@ MODES = {"sway": (1.0, 0.0), "heave": (0.0, 1.0), "sway + i heave": (1.0, 1.0j)}
 
 
 @cache
-def _forced(fn: float, omega: float, mode: str):
-    """Near field, far field (over 1/2 rho g per m^2 of motion) and the power balance."""
+def _forced(fn: float, omega: float, mode: str, grid: tuple = ()):
+    """Near field, far field (over 1/2 rho g per m^2 of motion) and the power balance.
+
+    ``grid``: (name, value) pairs that replace fields of the drift grid.
+    """
     case = drift_case(omega, fn)
+    if grid:
+        case = drift_case(omega, fn, grid=replace(case.grid, **dict(grid)))
     model = TimeDomainModel(case.model_spec())
     force = SecondOrderForce(model)
     amplitude = np.array(MODES[mode])  # complex motion amplitude (m), exp(i w_e t)
@@ -104,12 +110,27 @@ def test_forced_sway_in_current_radiates_the_work_done(fn):
     assert power == pytest.approx(1.0, abs=0.01)
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "sway in current: near field 2.9 / 2.8 / 2.4 times the momentum flux at Fn = 0.035 / "
-    "0.07 / 0.14 (gap 0.050 / 0.113 / 0.286 of 1/2 rho g per m^2 of sway: O(U), grid-"
-    "independent); heave and the U = 0 wave maker agree; not found (docs/drift.md, 9)"))
-@pytest.mark.parametrize("fn", [0.035, 0.07, 0.14])
+@pytest.mark.parametrize("fn", [
+    pytest.param(-0.07, marks=pytest.mark.slow), pytest.param(0.035, marks=pytest.mark.slow),
+    0.07, pytest.param(0.14, marks=pytest.mark.slow)])
 def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
+    # Until the sixth session 2.9 / 2.8 / 2.4 times the flux at Fn = 0.035 / 0.07 / 0.14:
+    # the mean potential's free-surface data lost G at the waterline (a spurious source
+    # there), and the corner's discretisation leaves a net flux q whose force is rho U q;
+    # both mended (SecondOrderForce, docs/drift.md section 9).  Measured near/far 0.962 /
+    # 0.974 / 0.988 / 0.973 at Fn = -0.07 / 0.035 / 0.07 / 0.14 (gaps 0.001, 0.0007,
+    # 0.0008, 0.005 of 1/2 rho g per m^2 of sway).
     near, far, _ = _forced(fn, 0.8, "sway")
+    assert abs(far) > 0.02
+    assert near == pytest.approx(far, rel=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("grid", [(("n_hull", 320),), (("fs_refinement", 8.0),)])
+def test_forced_sway_near_field_does_not_depend_on_the_corner_grid(grid):
+    # The corner's mass imbalance moves with the panels there (net flux -0.42 of the data
+    # on the drift grid, -0.75 with twice the hull panels, +0.05 with panels at the
+    # waterline twice as fine); once conservation is imposed the near field does not
+    # (measured 0.0630 / 0.0626 / 0.0642 against the fluxes 0.0638 / 0.0637 / 0.0640).
+    near, far, _ = _forced(0.07, 0.8, "sway", grid)
     assert near == pytest.approx(far, rel=0.05)

@@ -16,7 +16,7 @@ from cylinder_hydro.differences import fornberg_weights
 from cylinder_hydro.drift import SecondOrderForce
 from cylinder_hydro.mean_potential import MeanPotential
 from cylinder_hydro.model import TimeDomainModel
-from cylinder_hydro.waves import IncidentWave, PointPhasors
+from cylinder_hydro.waves import IncidentWave, PointPhasors, outgoing_wavenumbers
 
 
 @pytest.fixture(scope="module")
@@ -188,6 +188,16 @@ def _plain_second_order_force(force, model, wave, t, X):
         zr.append(zeta - X[1] - X @ (2 * Q[0] - Q[1]) / g)
     n_wl = -np.array([[-c, -model.spec.hull.centre_z], [c, -model.spec.hull.centre_z]])
     terms["waterline"] = 0.5 * rho * g * np.array(zr) ** 2 @ (n_wl / c)
+    fs = model.grid.free_surface
+    x = model.grid.midpoints[fs, 0]
+    up, down = model.grid.index("fs_up"), model.grid.index("fs_down")
+
+    def d_dx(f):  # along each side alone, one-sided at its ends (f known on z = 0 only)
+        return np.concatenate([np.gradient(f[:len(up)], x[:len(up)], edge_order=2),
+                               np.gradient(f[len(up):], x[len(up):], edge_order=2)])
+
+    phin_x = np.zeros(model.grid.size)
+    phin_x[fs] = d_dx(st.phin[0, fs])
     # The set-up strip: zeta0 (p2 + X . grad p1 + zeta_r dp1/dz) at each waterline.
     setup, turn = [], []
     for (side, sign), z_r in zip(((model.grid.index("fs_up")[-2:], -1.0),
@@ -205,7 +215,7 @@ def _plain_second_order_force(force, model, wave, t, X):
         r = w @ ((force._dx @ phi_t)[side] + dw["xt"] + Hs[:, 0, 0] * px_side
                  + Hs[:, 0, 1] * pz_side)
         q = w @ (np.tensordot(dt1, st.phin[: len(dt1), side], axes=1) + dw["zt"]
-                 + Wx * ((force._dx @ st.phin[0])[side] + dw["xz"]) + Pzz * (st.phin[0, side]
+                 + Wx * (phin_x[side] + dw["xz"]) + Pzz * (st.phin[0, side]
                                                                            + dw["z"]))
         V = []
         for delta in (0.01 * c, 0.02 * c):
@@ -217,22 +227,31 @@ def _plain_second_order_force(force, model, wave, t, X):
     # ... and the turn of the hull over the strip: 1/2 rho g zeta0 <zeta_r^2> d(n ds/dz)/dz.
     terms["setup"][1] += sum(turn)
     # Mean potential: its boundary data from the fields, solved (no adjoint weights).
-    fs = model.grid.free_surface
-    x = model.grid.midpoints[fs, 0]
     df = wave.derivatives(x, 0 * x, t)
     pts = np.column_stack([x, 0 * x])
     W, Pzz = model.flow.velocity(pts)[:, 0], model.flow.hessian(pts)[:, 1, 1]
     px = (force._dx @ st.phi[0])[fs] + df["x"]
     pz = st.phin[0, fs] + df["z"]
     pzt = np.tensordot(dt1, st.phin[: len(dt1), fs], axes=1) + df["zt"]
-    pxz = (force._dx @ st.phin[0])[fs] + df["xz"]
+    pxz = phin_x[fs] + df["xz"]
     zeta = -(phi_t[fs] + df["t"] + W * px) / g
     G = np.zeros(model.grid.size)
     G[fs] = zeta * px - W / g * (0.5 * (px**2 + pz**2) + zeta * (pzt + W * pxz + Pzz * pz))
     flux = np.zeros(model.grid.size)
-    flux[fs] = (force._dx @ G)[fs]
+    flux[fs] = d_dx(G[fs])
     flux[rows] = -(np.einsum("pi,pij,pj->p", n_hat, hess, np.tile(X, (len(rows), 1)))
                    + 0.5 * np.einsum("pi,pik,k->p", n_hat, dH, X))
+    # Mass conservation within half a wavelength of the waterlines: the net flux there made
+    # G's difference across, the rest off the two free-surface panels at the waterlines.
+    lengths = model.grid.lengths
+    k_up, k_down = outgoing_wavenumbers(model.spec.omega_e, model.spec.current, g)
+    region = np.zeros(model.grid.size, bool)
+    region[model.hull_rows] = True
+    region[fs] = (x > -c - np.pi / k_up) & (x < c + np.pi / k_down)
+    edge = fs[region[fs]][[0, -1]]
+    excess = (flux * region) @ lengths - (G[edge[1]] - G[edge[0]])
+    for i in (up[-1], down[0]):
+        flux[i] -= 0.5 * excess / lengths[i]
     mp = MeanPotential(model.grid, P, model.influence)
     terms["mean_potential"] = mp.force(mp.solve(flux[mp.neumann])[0])
     return terms
