@@ -167,7 +167,7 @@ class SecondOrderForce:
         # potential's G), one-sided at the segment ends: phi_n on the hull is not phi_z, and
         # G has no value beyond the free surface (a zero corner value there puts a spurious
         # source of the size of G at the waterline, which a swaying hull makes large).
-        self._dx_fs = sp.block_diag(
+        dx_fs = sp.block_diag(
             [derivative_matrix(grid.midpoints[grid.index(name), 0], 1)
              for name in ("fs_up", "fs_down")]).tocsr()
         hull = spec.hull
@@ -230,10 +230,10 @@ class SecondOrderForce:
         k_up, k_down = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
         x_fs = grid.midpoints[fs, 0]
         inside = (x_fs > -c - np.pi / k_up) & (x_fs < c + np.pi / k_down)
-        ends = np.zeros(len(fs))
-        ends[[np.flatnonzero(inside)[0], np.flatnonzero(inside)[-1]]] = -1.0, 1.0
-        w_G = ((psi_weights[:, fs] - np.outer(c_wl, lengths[fs] * inside)) @ self._dx_fs.toarray()
-               + np.outer(c_wl, ends))  # (2, n_fs), on G
+        edges = np.zeros(len(fs))
+        edges[[np.flatnonzero(inside)[0], np.flatnonzero(inside)[-1]]] = -1.0, 1.0
+        w_G = ((psi_weights[:, fs] - np.outer(c_wl, lengths[fs] * inside)) @ dx_fs.toarray()
+               + np.outer(c_wl, edges))  # (2, n_fs), on G
         # On the products (zeta phi_x, phi_x^2, phi_z^2, zeta q) of the free-surface fields:
         # G = zeta phi_x - W (|grad phi|^2 / 2 + zeta q) / g.
         w_W = w_G * (W_fs / self.g)
@@ -282,7 +282,7 @@ class SecondOrderForce:
                        for i in range(2)],
             "wl_t": phi_t[wl], "wl_x": self._dx[wl] @ phi0,
             "fs_t": phi_t[fs], "fs_x": self._dx[fs] @ phi0, "fs_z": phin0[fs],
-            "fs_zt": phin_t[fs], "fs_xz": self._dx_fs @ phin0[fs], "fs_xt": self._dx[fs] @ phi_t,
+            "fs_zt": phin_t[fs], "fs_xz": dx_fs @ phin0[fs], "fs_xt": self._dx[fs] @ phi_t,
         }
         # ... and on the incident values 't', 'x', 'z', 'xt', 'zt', 'xz' (stacked in that
         # order) at the hull points, the four waterline columns and the free-surface panels.

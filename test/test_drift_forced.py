@@ -127,7 +127,7 @@ def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("grid", [(("n_hull", 320),), (("fs_refinement", 8.0),)])
-def test_forced_sway_near_field_does_not_depend_on_the_corner_grid(grid):
+def test_forced_sway_near_field_meets_the_flux_on_finer_corner_grids(grid):
     # The corner's mass imbalance moves with the panels there (net flux -0.42 of the data
     # on the drift grid, -0.75 with twice the hull panels, +0.05 with panels at the
     # waterline twice as fine); once conservation is imposed the near field does not
