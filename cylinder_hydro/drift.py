@@ -208,7 +208,8 @@ class SecondOrderForce:
         # (mean_potential): on the free surface in G = zeta phi_x - W P2 / g through
         # psi_z = dG/dx, on the hull in psi_n = -n . H_phi X - 1/2 X X : n . grad H.
         fs = np.asarray(grid.free_surface)
-        fs_points = np.column_stack([grid.midpoints[fs, 0], np.zeros(len(fs))])
+        x_fs = grid.midpoints[fs, 0]
+        fs_points = np.column_stack([x_fs, np.zeros(len(fs))])
         W_fs = model.flow.velocity(fs_points)[:, 0]
         self.fs_current = W_fs
         H_fs = model.flow.hessian(fs_points)
@@ -228,7 +229,6 @@ class SecondOrderForce:
         c_wl = 0.5 * (psi_weights[:, up[-1]] / lengths[up[-1]]
                       + psi_weights[:, down[0]] / lengths[down[0]])
         k_up, k_down = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
-        x_fs = grid.midpoints[fs, 0]
         inside = (x_fs > -c - np.pi / k_up) & (x_fs < c + np.pi / k_down)
         edges = np.zeros(len(fs))
         edges[[np.flatnonzero(inside)[0], np.flatnonzero(inside)[-1]]] = -1.0, 1.0

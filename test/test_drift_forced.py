@@ -17,6 +17,7 @@ import pytest
 
 from cylinder_hydro.coefficients import harmonic_fit, ramp
 from cylinder_hydro.drift import (
+    DRIFT_GRID,
     SecondOrderForce,
     drift_case,
     fit_wave_field,
@@ -37,9 +38,7 @@ def _forced(fn: float, omega: float, mode: str, grid: tuple = ()):
 
     ``grid``: (name, value) pairs that replace fields of the drift grid.
     """
-    case = drift_case(omega, fn)
-    if grid:
-        case = drift_case(omega, fn, grid=replace(case.grid, **dict(grid)))
+    case = drift_case(omega, fn, grid=replace(DRIFT_GRID, **dict(grid)))
     model = TimeDomainModel(case.model_spec())
     force = SecondOrderForce(model)
     amplitude = np.array(MODES[mode])  # complex motion amplitude (m), exp(i w_e t)
