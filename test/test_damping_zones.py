@@ -79,7 +79,7 @@ def test_zones_keep_detuned_runs_within_3_percent_at_zero_current(omega):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("omega", [
-    pytest.param(0.6, marks=pytest.mark.xfail(strict=True, reason=(
+    pytest.param(0.6, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
         "measured 4.1 % (30 % without zones): w_e 0.57 of the tuning frequency, the "
         "zone of 2.5 tuning wavelengths is 1.1 of this wave's (docs/free_surface.md)"))),
     0.7, 0.8, 1.0, 1.25,

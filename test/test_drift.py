@@ -279,7 +279,8 @@ ARANHA_FAILURES = {(0.07, 1.0): "measured 3.5 % above (tau = 0.075)",
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("fn", "omega"), [
-    pytest.param(fn, w, marks=pytest.mark.xfail(strict=True, reason=ARANHA_FAILURES[(fn, w)]))
+    pytest.param(fn, w, marks=pytest.mark.xfail(
+        strict=True, raises=AssertionError, reason=ARANHA_FAILURES[(fn, w)]))
     if (fn, w) in ARANHA_FAILURES else pytest.param(fn, w)
     for fn in (-0.035, 0.035, 0.07) for w in (0.5, 0.8, 1.0, 1.2)
 ])

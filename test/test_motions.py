@@ -113,7 +113,8 @@ def _harmonic(t, y, w):
 
 
 @pytest.mark.parametrize("fn", [0.0, 0.07, pytest.param(0.14, marks=pytest.mark.xfail(
-    strict=True, reason="measured: heave motion 1.8 % off the RAO in the fit window"))])
+    strict=True, raises=AssertionError,
+    reason="measured: heave motion 1.8 % off the RAO in the fit window"))])
 def test_coupled_run_follows_the_rao_and_the_bem_force_balances_the_motion(fn):
     case, model, eom = _solved(1.0, fn, coupled=True)
     wave = case.incident_wave(1.0)
