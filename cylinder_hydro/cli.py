@@ -18,6 +18,7 @@ import numpy as np
 
 from .coefficients import MODES, Case, Coefficients, RunSettings, UnsettledRunError, solve_case
 from .drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_item
+from .frequency_domain import solve_frequency_domain
 from .geometry import GridSpec, Hull
 from .sweep import run_all
 from .waves import FS_CONDITIONS
@@ -136,10 +137,11 @@ def _print_table(results: list[Coefficients]) -> None:
 
 def _coefficients(args) -> int:
     cases = _cases(args)
-    results = run_all(solve_case, cases, jobs=args.jobs, label=_label)
+    solve = solve_frequency_domain if args.path == "frequency" else solve_case
+    results = run_all(solve, cases, jobs=args.jobs, label=_label)
     if args.json:
         c0 = cases[0]
-        out = {"R": c0.hull.radius, "rho": c0.rho, "g": c0.g,
+        out = {"R": c0.hull.radius, "rho": c0.rho, "g": c0.g, "path": args.path,
                "records": [r.record() for r in results]}
         json.dump(out, sys.stdout)
         print()
@@ -229,6 +231,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fn", type=_floats, required=True, help="Froude numbers U/sqrt(gR)")
     p.add_argument("--omega", type=_floats, required=True, help="w0*sqrt(R/g), intrinsic")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--path", choices=("time", "frequency"), default="time",
+                   help="time-domain runs (default) or the harmonic solve of the same panels,"
+                        " which has no time step and no run length")
     _add_physics(p)
     _add_resolution(p)
     p.set_defaults(run=_coefficients)

@@ -26,6 +26,8 @@ and solved for the three right-hand sides (sway, heave, diffraction).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import scipy.linalg as la
 import scipy.sparse as sp
@@ -44,6 +46,12 @@ from .waves import (
     outgoing_wavenumbers,
     wavenumber,
 )
+
+#: Damping zones (wavelengths a side) of the harmonic solve of a case that has none, the
+#: node's.  The harmonic solution is the settled state: without zones the waves the
+#: absorbing conditions reflect stand between the body and the truncations, whereas a
+#: time-domain run without zones is fitted before they return (docs/validation.md).
+DAMPING_ZONE = 2.5
 
 
 def incident_amplitudes(case: Case, x: np.ndarray, z: np.ndarray) -> dict[str, np.ndarray]:
@@ -183,16 +191,19 @@ class FrequencyDomainModel:
         return pr.integrate(p)
 
 
-def solve_frequency_domain(case: Case, model: FrequencyDomainModel | None = None) -> Coefficients:
+def solve_frequency_domain(case: Case) -> Coefficients:
     """Return A, B and the exciting force of ``case`` from the harmonic problem.
 
     The result type and conventions are those of
     :func:`cylinder_hydro.coefficients.solve_case`: A_ij (kg/m), B_ij (kg/(m s)),
     index 0 sway, 1 heave, from F_i = -A_ij X_j'' - B_ij X_j' (the steady restoring
     term excluded); exciting force (N/m per m of wave amplitude), exp(+i w t), phase
-    relative to the incident elevation at x = 0.
+    relative to the incident elevation at x = 0.  A case without damping zones is
+    solved with :data:`DAMPING_ZONE`, and the result's ``case`` says so.
     """
-    model = model or FrequencyDomainModel(case)
+    if case.damping_zone == 0:
+        case = replace(case, damping_zone=DAMPING_ZONE)
+    model = FrequencyDomainModel(case)
     w = case.omega_e
     q = np.column_stack([model.radiation_data(), model.diffraction_data()])
     phi, phin = model.solve(q)
