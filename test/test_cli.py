@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cylinder_hydro.coefficients import Case, solve_case
+from cylinder_hydro.frequency_domain import solve_frequency_domain
 
 
 def _run(*args):
@@ -21,7 +22,7 @@ def test_coefficients_json_layout_and_values():
                 "--radius", "2.0", "--rho", "1000", "--g", "9.8")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    assert (out["R"], out["rho"], out["g"]) == (2.0, 1000.0, 9.8)
+    assert (out["R"], out["rho"], out["g"], out["path"]) == (2.0, 1000.0, 9.8, "time")
     assert [r["fn"] for r in out["records"]] == pytest.approx([0.0, 0.07])
     for rec in out["records"]:
         assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force"}
@@ -42,6 +43,19 @@ def test_coefficients_json_layout_and_values():
     assert complex(*f) == pytest.approx(ref.exciting[1], rel=1e-9)
     # progress on stderr for a sweep, nothing but JSON on stdout
     assert "[2/2]" in proc.stderr
+
+
+def test_coefficients_frequency_path():
+    proc = _run("coefficients", "--fn", "0.07", "--omega", "1.0", "--json", "--path", "frequency")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["path"] == "frequency"
+    (rec,) = out["records"]
+    assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force"}
+    ref = solve_frequency_domain(Case.nondimensional(1.0, 0.07))
+    assert np.array(rec["A"]) == pytest.approx(ref.added_mass, rel=1e-9)
+    assert np.array(rec["B"]) == pytest.approx(ref.damping, rel=1e-9)
+    assert complex(*rec["exciting_force"]["sway"]) == pytest.approx(ref.exciting[0], rel=1e-9)
 
 
 def test_drift_json_layout_and_values():
