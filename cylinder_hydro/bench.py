@@ -25,6 +25,7 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 from .coefficients import Case, solve_case
 from .figures import paper_cases
+from .frequency_domain import DAMPING_ZONE, FrequencyDomainModel, solve_frequency_domain
 from .geometry import GridSpec
 from .influence import influence_matrices
 from .model import TimeDomainModel
@@ -129,6 +130,21 @@ def step_figures(scale: float, repeats: int = 2000) -> dict:
             "lu_path_median_us": np.median(lu_steps) * 1e6,
             "assemble_ms": assemble * 1e3, "factorise_ms": np.median(factor) * 1e3,
             "fold_ms": np.median(fold) * 1e3, "model_mb": held / 2**20}
+
+
+def one_case(repeats: int = 3) -> dict:
+    """Wall time (s, median) of one case on the time-domain and the frequency-domain path.
+
+    Fn = 0.07, w0 sqrt(R/g) = 1, default resolution and run, both with the frequency
+    path's damping zones; the two are timed in alternating blocks.  Keys: panels,
+    time_s, frequency_s, ratio (time / frequency).
+    """
+    case = Case.nondimensional(1.0, 0.07, damping_zone=DAMPING_ZONE)
+    panels = FrequencyDomainModel(case).grid.size
+    td, fd = _alternating((lambda: solve_case(case), lambda: solve_frequency_domain(case)),
+                          repeats, blocks=repeats)
+    return {"panels": panels, "time_s": float(np.median(td)),
+            "frequency_s": float(np.median(fd)), "ratio": float(np.median(td) / np.median(fd))}
 
 
 def long_run(scale: float = 1.0, steps: int = LONG_RUN_STEPS) -> dict:
@@ -362,6 +378,8 @@ def run(scales=SCALES, sample_rate: float = 20.0, sweep_points: int = 0,
             rows.append(step_figures(s))
             print(f"  {rows[-1]['panels']} panels measured", file=sys.stderr)
         paper = step_figures(1.0)
+        case = one_case()
+        print("  one case on both paths measured", file=sys.stderr)
         memory = long_run(1.0, long_run_steps) if long_run_steps else None
         node = node_figures() if node_section else None
     keys = ("panels", "median_us", "p99_us", "floor_us", "ratio", "matvec_us",
@@ -376,6 +394,7 @@ def run(scales=SCALES, sample_rate: float = 20.0, sweep_points: int = 0,
         "fold_ms": {str(r["panels"]): r["fold_ms"] for r in rows},
         "assemble_ms": {str(r["panels"]): r["assemble_ms"] for r in rows},
         "model_mb": {str(r["panels"]): r["model_mb"] for r in rows},
+        "one_case": case,
         "sweep_s": {},
     }
     if memory is not None:
@@ -434,6 +453,10 @@ def main(args) -> int:
                   f" {sw['build_s']:.3f} s (budget {sw['budget_s']:.2f} s), largest step"
                   f" {sw['max_step_us']:.0f} us over {sw['switch_steps']} steps"
                   f" (one sample {sw['time_step_us']:.0f} us)")
+    oc = res["one_case"]
+    print(f"one case (Fn 0.07, w0 sqrt(R/g) 1, {oc['panels']} panels): time domain"
+          f" {oc['time_s']:.3f} s, frequency domain {oc['frequency_s']:.3f} s,"
+          f" ratio {oc['ratio']:.1f}")
     for jobs, secs in res["sweep_s"].items():
         print(f"Figs. 3-10 sweep ({res['sweep_cases']} cases) on {jobs} process(es): {secs:.1f} s")
     print(f"peak RSS: {res['peak_rss_mb']:.0f} MB"
