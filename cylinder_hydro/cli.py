@@ -18,7 +18,7 @@ import numpy as np
 
 from .coefficients import MODES, Case, Coefficients, RunSettings, UnsettledRunError, solve_case
 from .drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_item
-from .frequency_domain import solve_frequency_domain
+from .frequency_domain import DAMPING_ZONE, solve_frequency_domain
 from .geometry import GridSpec, Hull
 from .sweep import run_all
 from .waves import FS_CONDITIONS
@@ -232,8 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--omega", type=_floats, required=True, help="w0*sqrt(R/g), intrinsic")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--path", choices=("time", "frequency"), default="time",
-                   help="time-domain runs (default) or the harmonic solve of the same panels,"
-                        " which has no time step and no run length")
+                   help="time-domain runs (default) or the harmonic solve of the same panels"
+                        f" (damping zones of {DAMPING_ZONE} wavelengths; no time step, no run"
+                        " length: --scheme, --steps-per-period and --periods do not apply)")
     _add_physics(p)
     _add_resolution(p)
     p.set_defaults(run=_coefficients)

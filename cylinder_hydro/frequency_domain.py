@@ -10,9 +10,11 @@ What differs from the time-domain path is then the time discretisation
 
 Boundary conditions as phi_n = P phi + q (P complex, sparse):
 
-- free surface, z = 0 (:mod:`cylinder_hydro.conditions`, damping zones included):
+- free surface, z = 0 (:mod:`cylinder_hydro.conditions`):
   (-w^2 + i w a1 Dx + i w a2 + a3 Dxx + a4 Dx) phi + g_e phi_n = f, with
-  f = -L[phi_inc] for diffraction (undamped, zero for "nk"), 0 for radiation;
+  f = -L[phi_inc] for diffraction (undamped, zero for "nk"), 0 for radiation,
+  and on the left the damping zones' 2 nu (i w phi + W phi_x) + nu^2 phi, which
+  the harmonic solve always has (:data:`DAMPING_ZONE` for a case without);
 - vertical boundaries, eq. (11) with phi_nn = -phi_zz:
   -w^2 phi + i w (c_a + c_b) phi_n - c_a c_b phi_zz = 0, the outgoing speeds
   of :func:`cylinder_hydro.waves.absorbing_speeds`;

@@ -55,10 +55,10 @@ def multipole_errors(omega, **kw) -> dict[str, float]:
     return {k: abs(a - b) / abs(b) for k, (a, b) in pairs.items()}
 
 
-def both_paths(omega, fn, steps_per_period):
+def both_paths(omega, fn, steps_per_period, **kw):
     """(time-domain, harmonic) results of one case, both with the harmonic path's zones."""
     case = Case.nondimensional(omega, fn, damping_zone=DAMPING_ZONE,
-                               run=RunSettings(steps_per_period=steps_per_period))
+                               run=RunSettings(steps_per_period=steps_per_period), **kw)
     return solve_case(case), solve_frequency_domain(case)
 
 
@@ -100,6 +100,13 @@ def test_time_domain_converges_to_it_at_second_order():
                                            (0.07, 1.2), (0.105, 1.0), (0.14, 0.8)])
 def test_agrees_with_the_time_domain_path_in_current(fn, omega):
     diff = differences(*both_paths(omega, fn, 100))
+    assert max(diff.values()) < 0.01, diff
+
+
+@pytest.mark.parametrize("kw", [dict(fs_condition="nk"), dict(fs_condition="linear"),
+                                dict(upstream_absorbing="paper")])
+def test_agrees_with_the_time_domain_path_for_every_variant(kw):
+    diff = differences(*both_paths(1.0, 0.07, 100, **kw))
     assert max(diff.values()) < 0.01, diff
 
 
