@@ -35,6 +35,8 @@ setup(
             'ros-jazzy-diagnostic-msgs',
             'ros-jazzy-common-interfaces',
         ],
+        # Sweeps on a dask cluster (--workers, --scheduler) and NetCDF output (--netcdf).
+        'sweep': ['dask[distributed]', 'xarray'],
         'test': [
             'pytest',
             'hypothesis',

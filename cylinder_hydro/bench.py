@@ -331,11 +331,11 @@ def node_figures() -> dict:
     return {"cases": cases, "callback": callback, "switch": switch}
 
 
-def sweep_seconds(jobs: int, points: int) -> float:
-    """Wall time (s) of the paper's Figs. 3-10 sweep on ``jobs`` processes."""
+def sweep_seconds(workers: int, points: int) -> float:
+    """Wall time (s) of the paper's Figs. 3-10 sweep on ``workers`` processes."""
     cases = paper_cases(points)
     t0 = time.perf_counter()
-    run_all(solve_case, cases, jobs=jobs, progress=False)
+    run_all(solve_case, cases, workers=workers, progress=False)
     return time.perf_counter() - t0
 
 

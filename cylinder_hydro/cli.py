@@ -19,7 +19,7 @@ import numpy as np
 from .coefficients import MODES, Case, Coefficients, RunSettings, UnsettledRunError, solve_case
 from .drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_item
 from .geometry import GridSpec, Hull
-from .sweep import run_all
+from .sweep import Failure, run_all
 from .waves import FS_CONDITIONS
 
 DEMO_KINDS = ("regular", "bichromatic", "jonswap")
@@ -74,7 +74,8 @@ def _add_physics(p: argparse.ArgumentParser) -> None:
     p.add_argument("--radius", type=_positive(float), default=1.0, help="R in m (1)")
     p.add_argument("--rho", type=_positive(float), default=1025.0, help="kg/m^3 (1025)")
     p.add_argument("--g", type=_positive(float), default=9.81, help="m/s^2 (9.81)")
-    p.add_argument("--draft-ratio", type=_positive(float), default=1.0, help="D/R in (0, 2) (1)")
+    p.add_argument("--draft-ratio", type=_floats, default=[1.0],
+                   help="D/R in (0, 2), comma-separated for a sweep (1)")
     p.add_argument("--fs-condition", choices=FS_CONDITIONS, default="second-order")
 
 
@@ -87,34 +88,56 @@ def _add_resolution(p: argparse.ArgumentParser) -> None:
                    help="multiply every panel count (1 = the paper's 40 hull, 60 upstream)")
     p.add_argument("--fs-refinement", type=_positive(float), default=GridSpec.fs_refinement,
                    help="far over near-hull free-surface panel size (1 = equidistant)")
-    p.add_argument("--jobs", type=_int_range(0), default=1, help="processes (0 = all cores)")
+    _add_cluster(p, workers=1)
 
 
-def _physics(args) -> dict:
+def _add_cluster(p: argparse.ArgumentParser, workers: int) -> None:
+    p.add_argument("--workers", type=_int_range(0), default=workers,
+                   help=f"1: serial; N: a local dask cluster of N processes; 0: one per core"
+                        f" ({workers})")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the cases on the dask cluster at ADDRESS (overrides --workers)")
+
+
+def _physics(args, draft_ratio: float) -> dict:
     """Return the keywords of Case.nondimensional that the physics and scheme options set."""
     return {"radius": args.radius, "g": args.g, "rho": args.rho,
-            "hull": Hull(args.radius, args.draft_ratio * args.radius),
+            "hull": Hull(args.radius, draft_ratio * args.radius),
             "fs_condition": args.fs_condition, "scheme": args.scheme}
 
 
-def _case(args, fn: float, omega: float) -> Case:
+def _sweep(args, func, items, label) -> list:
+    """Run the sweep; say every failed case on stderr (the rest are returned as results)."""
+    return run_all(func, items, workers=args.workers, scheduler=args.scheduler, label=label)
+
+
+def _failures(results: list) -> list[dict]:
+    """Return the failed cases as JSON items, saying each on stderr."""
+    failed = [r for r in results if isinstance(r, Failure)]
+    for f in failed:
+        print(f"cylinder-hydro: case failed: {f.label}: {f.error}", file=sys.stderr)
+    return [{"case": f.label, "error": f.error} for f in failed]
+
+
+def _case(args, fn: float, omega: float, draft_ratio: float) -> Case:
     return Case.nondimensional(
         omega,
         fn,
         grid=GridSpec(fs_refinement=args.fs_refinement).scaled(args.panel_scale),
         run=RunSettings(steps_per_period=args.steps_per_period, periods=args.periods),
-        **_physics(args),
+        **_physics(args, draft_ratio),
     )
 
 
 def _label(case: Case) -> str:
     r, g = case.hull.radius, case.g
     fn, w = case.current / np.sqrt(g * r), case.omega0 * np.sqrt(r / g)
-    return f"Fn={fn:+.3f} w0*sqrt(R/g)={w:.3f}"
+    return f"Fn={fn:+.3f} w0*sqrt(R/g)={w:.3f} D/R={case.hull.draft / r:.3f}"
 
 
 def _cases(args) -> list[Case]:
-    cases = [_case(args, fn, w) for fn in args.fn for w in args.omega]
+    cases = [_case(args, fn, w, d) for d in args.draft_ratio for fn in args.fn
+             for w in args.omega]
     for c in cases:
         c.model_spec()  # validates tau < 1/4 and the rest before any work starts
     return cases
@@ -136,16 +159,22 @@ def _print_table(results: list[Coefficients]) -> None:
 
 def _coefficients(args) -> int:
     cases = _cases(args)
-    results = run_all(solve_case, cases, jobs=args.jobs, label=_label)
+    results = _sweep(args, solve_case, cases, _label)
+    failures = _failures(results)
+    done = [r for r in results if not isinstance(r, Failure)]
+    if args.netcdf and done:
+        from .dataset import coefficients_dataset, write_netcdf
+
+        write_netcdf(coefficients_dataset(done), args.netcdf)
     if args.json:
         c0 = cases[0]
         out = {"R": c0.hull.radius, "rho": c0.rho, "g": c0.g,
-               "records": [r.record() for r in results]}
+               "records": [r.record() for r in done], "failures": failures}
         json.dump(out, sys.stdout)
         print()
     else:
-        _print_table(results)
-    return 0
+        _print_table(done)
+    return 1 if failures else 0
 
 
 def _drift(args) -> int:
@@ -154,18 +183,19 @@ def _drift(args) -> int:
     free = args.body == "free"
     grid = replace(DRIFT_GRID, fs_refinement=args.fs_refinement).scaled(args.panel_scale)
     run = replace(DRIFT_RUN, steps_per_period=args.steps_per_period)
-    cases = [drift_case(w, fn, args.periods, grid=grid, run=run, **_physics(args))
-             for fn in args.fn for w in args.omega]
+    cases = [drift_case(w, fn, args.periods, grid=grid, run=run, **_physics(args, d))
+             for d in args.draft_ratio for fn in args.fn for w in args.omega]
     for c in cases:
         c.model_spec()  # validates the rest before any work starts, as _cases
-    records = run_all(drift_item, [(c, free) for c in cases], jobs=args.jobs,
-                      label=lambda item: _label(item[0]))
+    results = _sweep(args, drift_item, [(c, free) for c in cases], lambda item: _label(item[0]))
+    failures = _failures(results)
+    records = [r for r in results if not isinstance(r, Failure)]
     if args.json:
         c0 = cases[0]
-        json.dump({"R": c0.hull.radius, "rho": c0.rho, "g": c0.g, "records": records},
-                  sys.stdout)
+        json.dump({"R": c0.hull.radius, "rho": c0.rho, "g": c0.g, "records": records,
+                   "failures": failures}, sys.stdout)
         print()
-        return 0
+        return 1 if failures else 0
     print(f"{'Fn':>7} {'w0√(R/g)':>8} {'w_e':>7} {'body':>5} {'Fx':>9} {'Fz':>9} {'Fx far':>9}"
           f" {'|R|':>7} {'|T|':>7} {'|X1|/a':>7} {'|X3|/a':>7}")
     for rec in records:
@@ -175,18 +205,19 @@ def _drift(args) -> int:
               f"{rec['mean_force_far_field']:9.4g} {rec['reflection']:7.4f} "
               f"{rec['transmission']:7.4f} {x1:7.4f} {x3:7.4f}")
     print("forces in N/m per m^2 of wave amplitude, RAOs in m/m")
-    return 0
+    return 1 if failures else 0
 
 
 def _figures(args) -> int:
     from .figures import coefficient_figures, drift_figures, near_far_figure, run_length_figure
 
-    for path in coefficient_figures(args.out, points=args.points, jobs=args.jobs):
+    cluster = {"workers": args.workers, "scheduler": args.scheduler}
+    for path in coefficient_figures(args.out, points=args.points, **cluster):
         print(path)
-    for path in drift_figures(args.out, points=args.points, jobs=args.jobs):
+    for path in drift_figures(args.out, points=args.points, **cluster):
         print(path)
-    print(near_far_figure(args.out, jobs=args.jobs))
-    print(run_length_figure(args.out, jobs=args.jobs))
+    print(near_far_figure(args.out, **cluster))
+    print(run_length_figure(args.out, **cluster))
     return 0
 
 
@@ -229,6 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fn", type=_floats, required=True, help="Froude numbers U/sqrt(gR)")
     p.add_argument("--omega", type=_floats, required=True, help="w0*sqrt(R/g), intrinsic")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--netcdf", default=None, metavar="FILE",
+                   help="also write the table as NetCDF, in Capytaine's names (xarray)")
     _add_physics(p)
     _add_resolution(p)
     p.set_defaults(run=_coefficients)
@@ -249,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("figures", help="the paper's figures as PNG files")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--points", type=_positive(int), default=25, help="frequencies per curve")
-    p.add_argument("--jobs", type=_int_range(0), default=0, help="processes (0 = all cores)")
+    _add_cluster(p, workers=0)
     p.set_defaults(run=_figures)
 
     p = sub.add_parser("demo", help="wave_source and wave_load_node in one process, to MCAP")

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .coefficients import Case, UnsettledRunError, solve_case
-from .sweep import run_all
+from .sweep import Failure, run_all
 from .waves import tau
 
 PAPER_FN = (-0.035, 0.0, 0.035, 0.07, 0.105, 0.14)
@@ -85,7 +85,20 @@ def _or_skip(func, item):
         return None
 
 
-def coefficient_figures(out: str | Path, points: int = 25, jobs: int = 0) -> list[Path]:
+def _completed(results: list) -> list:
+    """Return the sweep's results, or raise a RuntimeError naming every failed case.
+
+    A run that does not settle is left out by `_or_skip`; any other failure is a fault
+    that a figure must not hide.
+    """
+    failed = [r for r in results if isinstance(r, Failure)]
+    if failed:
+        raise RuntimeError("cases failed: " + "; ".join(f"{r.label}: {r.error}" for r in failed))
+    return results
+
+
+def coefficient_figures(out: str | Path, points: int = 25, workers: int = 0,
+                        scheduler: str | None = None) -> list[Path]:
     """Compute the sweep and write Figs. 3-10 as PNG files into ``out``; return the paths."""
     import matplotlib
 
@@ -94,8 +107,9 @@ def coefficient_figures(out: str | Path, points: int = 25, jobs: int = 0) -> lis
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results = [r for r in run_all(partial(_or_skip, solve_case), paper_cases(points),
-                                  jobs=jobs, label=_label)
+    results = [r for r in _completed(run_all(partial(_or_skip, solve_case), paper_cases(points),
+                                             workers=workers, scheduler=scheduler,
+                                             label=_label))
                if r is not None]
     paths = []
     for number, stem, title, kind, i, j in COEFFICIENT_FIGURES:
@@ -117,7 +131,8 @@ def coefficient_figures(out: str | Path, points: int = 25, jobs: int = 0) -> lis
 
 
 def drift_figures(
-    out: str | Path, points: int = 25, jobs: int = 0, free: bool = True
+    out: str | Path, points: int = 25, workers: int = 0, scheduler: str | None = None,
+    free: bool = True,
 ) -> list[Path]:
     """Compute the drift sweep and write Figs. 11 and 12 as PNG files into ``out``.
 
@@ -137,8 +152,9 @@ def drift_figures(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = paper_cases(points, w_min=0.4, make=drift_case)
-    results = run_all(partial(_or_skip, drift_item), [(c, free) for c in cases], jobs=jobs,
-                      label=lambda item: _label(item[0]))
+    results = _completed(run_all(partial(_or_skip, drift_item), [(c, free) for c in cases],
+                                 workers=workers, scheduler=scheduler,
+                                 label=lambda item: _label(item[0])))
     pairs = [(c, r) for c, r in zip(cases, results, strict=True) if r is not None]
     body = "free" if free else "restrained"
     specs = (
@@ -178,7 +194,7 @@ def _near_far_point(case: Case):
             near - beyond / scale, res.far_field / scale)
 
 
-def near_far_figure(out: str | Path, jobs: int = 0) -> Path:
+def near_far_figure(out: str | Path, workers: int = 0, scheduler: str | None = None) -> Path:
     """Write the restrained drift against Fn: near field, eq. (13) alone, momentum flux.
 
     For the frequencies of :data:`NEAR_FAR_OMEGA` and the Fn of :data:`PAPER_FN`
@@ -195,8 +211,9 @@ def near_far_figure(out: str | Path, jobs: int = 0) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = [drift_case(w, fn) for w in NEAR_FAR_OMEGA for fn in PAPER_FN]
-    points = [p for p in run_all(partial(_or_skip, _near_far_point), cases, jobs=jobs,
-                                 label=_label)
+    points = [p for p in _completed(run_all(partial(_or_skip, _near_far_point), cases,
+                                            workers=workers, scheduler=scheduler,
+                                            label=_label))
               if p is not None]
     fig, ax = plt.subplots(figsize=(6, 4.2))
     for i, w in enumerate(NEAR_FAR_OMEGA):
@@ -227,7 +244,7 @@ def _history(item: tuple[Case, bool]) -> list[tuple[int, float]]:
             for p, r in drift_history(case, free=free)]
 
 
-def run_length_figure(out: str | Path, jobs: int = 0) -> Path:
+def run_length_figure(out: str | Path, workers: int = 0, scheduler: str | None = None) -> Path:
     """Write near field over momentum flux against the window's last period, Fn = 0.14.
 
     For the cases of :data:`RUN_LENGTH_CASES`, without damping zones and with
@@ -248,8 +265,9 @@ def run_length_figure(out: str | Path, jobs: int = 0) -> Path:
     items = [(drift_case(w, 0.14, periods, damping_zone=zone), free)
              for w, free in RUN_LENGTH_CASES
              for zone, periods in zip((0.0, DRIFT_ZONE), RUN_LENGTH_PERIODS, strict=True)]
-    histories = run_all(_history, items, jobs=jobs,
-                        label=lambda item: f"{_label(item[0])} zone={item[0].damping_zone}")
+    histories = _completed(run_all(
+        _history, items, workers=workers, scheduler=scheduler,
+        label=lambda item: f"{_label(item[0])} zone={item[0].damping_zone}"))
     fig, ax = plt.subplots(figsize=(7, 4.4))
     for i, (w, free) in enumerate(RUN_LENGTH_CASES):
         color = f"C{i}"

@@ -373,7 +373,7 @@ def test_node_refuses_invalid_parameters_at_start(ros_domain_id, arguments, name
     [],
     ['coefficients', '--fn', '0', '--omega', '1', '--draft-ratio', '3'],
     ['coefficients', '--fn', '5', '--omega', '1'],  # tau >= 1/4
-    ['coefficients', '--fn', '0', '--omega', '1', '--jobs', '-3'],
+    ['coefficients', '--fn', '0', '--omega', '1', '--workers', '-3'],
     ['drift', '--fn', '0', '--omega', '1', '--body', 'floating'],
     ['drift', '--fn', '0.14', '--omega', '1.5', '--body', 'fixed'],  # tau >= 1/4
     ['drift', '--fn', '0', '--omega', '1', '--body', 'fixed', '--periods', '5'],  # < ramp + fit
