@@ -23,6 +23,7 @@ import numpy as np
 import scipy.linalg as la
 from threadpoolctl import threadpool_info, threadpool_limits
 
+from . import bench_sweep
 from .coefficients import Case, solve_case
 from .figures import paper_cases
 from .geometry import GridSpec
@@ -398,6 +399,7 @@ def run(scales=SCALES, sample_rate: float = 20.0, sweep_points: int = 0,
 def main(args) -> int:
     """Print the benchmark figures as a table or, with --json, one JSON object."""
     res = run(sweep_points=args.sweep_points, sample_rate=args.sample_rate)
+    res["tables"] = bench_sweep.run(args.sweep_cases, args.sweep_workers, args.peer_python)
     if args.json:
         json.dump(res, sys.stdout)
         print()
@@ -436,6 +438,7 @@ def main(args) -> int:
                   f" (one sample {sw['time_step_us']:.0f} us)")
     for jobs, secs in res["sweep_s"].items():
         print(f"Figs. 3-10 sweep ({res['sweep_cases']} cases) on {jobs} process(es): {secs:.1f} s")
+    bench_sweep.report(res["tables"])
     print(f"peak RSS: {res['peak_rss_mb']:.0f} MB"
           + (f" (workers {res['peak_rss_worker_mb']:.0f} MB)" if "peak_rss_worker_mb" in res
              else ""))

@@ -308,6 +308,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="elevation samples per second for the real-time factor (20)")
     p.add_argument("--sweep-points", type=_int_range(0), default=0,
                    help="frequencies per Fn for the Figs. 3-10 sweep timing (0 = skip; paper: 25)")
+    p.add_argument("--sweep-cases", type=_int_range(0), default=0,
+                   help="cases of the sweep throughput figure (0 = skip; e.g. 1000)")
+    p.add_argument("--sweep-workers", type=_int_range(2), default=2,
+                   help="local dask workers of the sweep throughput figure (2)")
+    p.add_argument("--peer-python", default=None, metavar="PYTHON",
+                   help="a Python with Capytaine installed, to time it on the same table")
     p.set_defaults(run=_bench)
 
     p = sub.add_parser("soak", help="long estimator run: RSS and step time at intervals")

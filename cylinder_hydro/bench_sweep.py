@@ -1,0 +1,215 @@
+"""Sweep benchmarks: a coefficient table whole-process, and the throughput of a long sweep.
+
+- The six-frequency set at U = 0 (nu R = w^2 R / g = 0.25 to 2.0): the wall time of a
+  whole ``cylinder-hydro coefficients`` process (interpreter start and imports included,
+  as a user pays them) and its worst error against the multipole reference of the source
+  tree's test suite (``test/reference``), where that tree is present. A peer (Capytaine)
+  is timed on the same set when a Python with it installed is named: it is never a
+  dependency of this package.
+- A long sweep's throughput: cases per second serially and on a local dask cluster, the
+  bytes each case sends and returns, and what follows for a cluster of more machines.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import pickle
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .coefficients import MODES, Case, solve_case
+from .sweep import run_all
+
+#: nu R of the six-frequency set; w0 sqrt(R/g) = sqrt(nu R).
+SIX_NU = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
+
+
+def _reference():
+    """Return the test suite's multipole solver, or None outside a source tree."""
+    path = Path(__file__).resolve().parents[1] / "test" / "reference" / "frequency_domain.py"
+    if not path.exists():
+        return None
+    spec = importlib.util.spec_from_file_location("multipole_reference", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.solve
+
+
+def worst_error(records: list[dict]) -> float | None:
+    """Largest relative error of A11, A33, B11, B33, |F1|, |F3| against the reference."""
+    solve = _reference()
+    if solve is None:
+        return None
+    worst = 0.0
+    for rec in records:
+        ref = solve(rec["omega0"])
+        pairs = [
+            (rec["A"][0][0], ref.added_mass_sway), (rec["A"][1][1], ref.added_mass_heave),
+            (rec["B"][0][0], ref.damping_sway), (rec["B"][1][1], ref.damping_heave),
+            (abs(complex(*rec["exciting_force"][MODES[0]])), abs(ref.exciting_force_sway)),
+            (abs(complex(*rec["exciting_force"][MODES[1]])), abs(ref.exciting_force_heave)),
+        ]
+        worst = max(worst, *(abs(v / r - 1.0) for v, r in pairs))
+    return worst
+
+
+def six_frequency_set(extra_args: tuple[str, ...] = (), repeats: int = 3) -> dict:
+    """Time the six-frequency U = 0 table as whole processes; its worst error (-)."""
+    omegas = ",".join(f"{np.sqrt(nu):.6f}" for nu in SIX_NU)
+    argv = [sys.executable, "-m", "cylinder_hydro.cli", "coefficients", "--fn", "0",
+            "--omega", omegas, "--json", *extra_args]
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        done = subprocess.run(argv, capture_output=True, text=True, check=True)
+        times.append(time.perf_counter() - t0)
+        out = json.loads(done.stdout)
+    return {"args": list(extra_args), "seconds": float(np.median(times)),
+            "seconds_all": times, "worst_error": worst_error(out["records"])}
+
+
+#: The peer's case, run by the Python given to `peer_six_frequency_set`: a horizontal
+#: circular cylinder of length L = 20 R, half immersed, its axis along Capytaine's x and
+#: the waves along its y, so that the section's sway is Capytaine's "Sway"; its forces
+#: over L are taken as the 2D section's per metre (their error is the body's ends).
+_PEER_SCRIPT = r"""
+import json, sys, time
+import numpy as np
+t0 = time.perf_counter()
+import capytaine as cpt
+rho, g, R, L = 1025.0, 9.81, 1.0, 20.0
+mesh = cpt.mesh_horizontal_cylinder(length=L, radius=R, center=(0, 0, 0),
+                                    resolution=tuple(int(v) for v in sys.argv[1:4]))
+body = cpt.FloatingBody(mesh=mesh.immersed_part(), dofs=cpt.rigid_body_dofs())
+body = body.with_only_dofs(["Sway", "Heave"])
+solver = cpt.BEMSolver()
+out = []
+for nu in json.loads(sys.argv[4]):
+    w = np.sqrt(nu * g / R)
+    problems = [cpt.RadiationProblem(body=body, radiating_dof=d, omega=w, rho=rho, g=g)
+                for d in ("Sway", "Heave")]
+    problems.append(cpt.DiffractionProblem(body=body, wave_direction=np.pi / 2, omega=w, rho=rho,
+                                             g=g))
+    res = solver.solve_all(problems, progress_bar=False)
+    ds = cpt.assemble_dataset(res)
+    A = ds.added_mass.sel(omega=w).values / L
+    B = ds.radiation_damping.sel(omega=w).values / L
+    F = (ds.diffraction_force + ds.Froude_Krylov_force).sel(omega=w).values[0] / L
+    out.append({"omega0": float(w * np.sqrt(R / g)),
+                "A": [[A[0, 0], 0.0], [0.0, A[1, 1]]], "B": [[B[0, 0], 0.0], [0.0, B[1, 1]]],
+                "exciting_force": {"sway": [F[0].real, F[0].imag],
+                                   "heave": [F[1].real, F[1].imag]},
+                "panels": int(body.mesh.nb_faces)})
+print(json.dumps({"records": out, "seconds": time.perf_counter() - t0}))
+"""
+
+
+def peer_six_frequency_set(python: str, resolution: tuple[int, int, int] = (5, 56, 64)) -> dict:
+    """Time the peer (Capytaine under ``python``) on the six-frequency set, whole process.
+
+    ``resolution`` is Capytaine's (radial, around, along) panel counts of the whole
+    cylinder; the default gives 2,072 panels below the waterline.
+    """
+    argv = [python, "-c", _PEER_SCRIPT, *map(str, resolution), json.dumps(list(SIX_NU))]
+    t0 = time.perf_counter()
+    done = subprocess.run(argv, capture_output=True, text=True, check=True)
+    seconds = time.perf_counter() - t0
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    records = [dict(r, omega0=r["omega0"]) for r in out["records"]]
+    return {"seconds": seconds, "panels": records[0]["panels"],
+            "worst_error": worst_error(records)}
+
+
+def sweep_cases(n: int) -> list[Case]:
+    """Return n distinct cases over the paper's Fn, w0 sqrt(R/g) in 0.4-1.5 and D/R in 0.8-1.2."""
+    from .geometry import Hull
+
+    fns = (-0.035, 0.0, 0.035, 0.07)
+    drafts = (0.8, 1.0, 1.2)
+    per = int(np.ceil(n / (len(fns) * len(drafts))))
+    cases = [Case.nondimensional(w, fn, hull=Hull(1.0, d))
+             for d in drafts for fn in fns for w in np.linspace(0.4, 1.5, per)]
+    return cases[:n]
+
+
+def sweep_throughput(n: int, workers: int) -> dict:
+    """Cases per second of an n-case sweep serially and on ``workers``; bytes per case."""
+    cases = sweep_cases(n)
+    out = {"cases": n, "workers": workers}
+    for key, w in (("serial", 1), ("cluster", workers)):
+        t0 = time.perf_counter()
+        results = run_all(solve_case, cases, workers=w, progress=False)
+        out[f"{key}_s"] = time.perf_counter() - t0
+        out[f"{key}_cases_per_s"] = n / out[f"{key}_s"]
+    # The cluster's start and stop, paid once per sweep: what a short sweep cannot hide.
+    t0 = time.perf_counter()
+    run_all(abs, [0, 1], workers=workers, progress=False)
+    out["cluster_start_s"] = time.perf_counter() - t0
+    out["send_bytes"] = len(pickle.dumps(cases[0]))
+    out["return_bytes"] = len(pickle.dumps(results[0]))
+    out["case_s"] = out["serial_s"] / n
+    return out
+
+
+def scaling_on_paper(fig: dict, machines: int, cores: int = 2,
+                     link_mb_per_s: float = 100.0, task_overhead_s: float = 1e-3) -> dict:
+    """Return the expected wall time (s) of the sweep on ``machines`` x ``cores`` workers.
+
+    Each case is independent (no shared state), so the time is n c / W for W workers and a
+    per-case cost c, plus the cluster's start (measured here; more machines start in
+    parallel), what the scheduler adds per case (about 1 ms of its own time, dask's
+    figure, which bounds the rate at ~1,000 cases/s whatever W) and the transfer of each
+    case and its result over a link of ``link_mb_per_s``.
+    """
+    n, c = fig["cases"], fig["case_s"]
+    workers = machines * cores
+    transfer = n * (fig["send_bytes"] + fig["return_bytes"]) / (link_mb_per_s * 1e6)
+    seconds = fig["cluster_start_s"] + max(n * c / workers, n * task_overhead_s) + transfer
+    return {"machines": machines, "workers": workers, "seconds": seconds,
+            "speedup": n * c / seconds}
+
+
+def run(n_cases: int = 0, workers: int = 2, peer_python: str | None = None,
+        extra: tuple[str, ...] = ()) -> dict:
+    """Measure the six-frequency table (and the peer, and an n-case sweep, when asked)."""
+    res = {"six_frequency": six_frequency_set(extra)}
+    print("  six-frequency table measured", file=sys.stderr)
+    if peer_python:
+        res["peer"] = peer_six_frequency_set(peer_python)
+        print("  peer measured", file=sys.stderr)
+    if n_cases:
+        fig = sweep_throughput(n_cases, workers)
+        fig["on_paper"] = [scaling_on_paper(fig, m, cores=os.cpu_count() or 1)
+                           for m in (1, 4, 16, 64)]
+        res["sweep"] = fig
+        print(f"  {n_cases}-case sweep measured", file=sys.stderr)
+    return res
+
+
+def report(res: dict) -> None:
+    """Print the figures of `run`."""
+    six = res["six_frequency"]
+    err = "n/a" if six["worst_error"] is None else f"{100 * six['worst_error']:.2f} %"
+    print(f"six-frequency U = 0 table, whole process {' '.join(six['args']) or '(defaults)'}:"
+          f" {six['seconds']:.2f} s, worst error {err}")
+    if "peer" in res:
+        peer = res["peer"]
+        print(f"peer (Capytaine, L = 20 R, {peer['panels']} panels): {peer['seconds']:.2f} s,"
+              f" worst error {100 * peer['worst_error']:.1f} %; peer / ours"
+              f" {peer['seconds'] / six['seconds']:.1f}")
+    if "sweep" in res:
+        fig = res["sweep"]
+        print(f"{fig['cases']}-case sweep: serial {fig['serial_cases_per_s']:.2f} cases/s,"
+              f" {fig['workers']} workers {fig['cluster_cases_per_s']:.2f} cases/s"
+              f" (x{fig['cluster_cases_per_s'] / fig['serial_cases_per_s']:.2f});"
+              f" {fig['send_bytes']} B sent and {fig['return_bytes']} B returned per case;"
+              f" cluster start and stop {fig['cluster_start_s']:.1f} s")
+        for s in fig["on_paper"]:
+            print(f"  on paper, {s['machines']} machines, {s['workers']} workers:"
+                  f" {s['seconds']:.0f} s (speed-up {s['speedup']:.0f})")
