@@ -23,11 +23,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .coefficients import MODES, Case, solve_case
+from .coefficients import MODES, Case
+from .frequency_domain import solve_frequency_domain
 from .sweep import run_all
 
 #: nu R of the six-frequency set; w0 sqrt(R/g) = sqrt(nu R).
 SIX_NU = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
+
+#: The command-line options of the six-frequency runs: the time-domain runs at the default
+#: resolution, the harmonic solve at the default and at twice the panels (within 1 %).
+SIX_VARIANTS = (("--path", "time"), ("--path", "frequency"),
+                ("--path", "frequency", "--panel-scale", "2"))
 
 
 def _reference():
@@ -139,12 +145,15 @@ def sweep_cases(n: int) -> list[Case]:
 
 
 def sweep_throughput(n: int, workers: int) -> dict:
-    """Cases per second of an n-case sweep serially and on ``workers``; bytes per case."""
+    """Cases per second of an n-case sweep serially and on ``workers``; bytes per case.
+
+    On the frequency-domain path, the one ``coefficients`` takes by default.
+    """
     cases = sweep_cases(n)
     out = {"cases": n, "workers": workers}
     for key, w in (("serial", 1), ("cluster", workers)):
         t0 = time.perf_counter()
-        results = run_all(solve_case, cases, workers=w, progress=False)
+        results = run_all(solve_frequency_domain, cases, workers=w, progress=False)
         out[f"{key}_s"] = time.perf_counter() - t0
         out[f"{key}_cases_per_s"] = n / out[f"{key}_s"]
     # The cluster's start and stop, paid once per sweep: what a short sweep cannot hide.
@@ -175,11 +184,10 @@ def scaling_on_paper(fig: dict, machines: int, cores: int = 2,
             "speedup": n * c / seconds}
 
 
-def run(n_cases: int = 0, workers: int = 2, peer_python: str | None = None,
-        extra: tuple[str, ...] = ()) -> dict:
+def run(n_cases: int = 0, workers: int = 2, peer_python: str | None = None) -> dict:
     """Measure the six-frequency table (and the peer, and an n-case sweep, when asked)."""
-    res = {"six_frequency": six_frequency_set(extra)}
-    print("  six-frequency table measured", file=sys.stderr)
+    res = {"six_frequency": [six_frequency_set(v) for v in SIX_VARIANTS]}
+    print("  six-frequency tables measured", file=sys.stderr)
     if peer_python:
         res["peer"] = peer_six_frequency_set(peer_python)
         print("  peer measured", file=sys.stderr)
@@ -194,15 +202,16 @@ def run(n_cases: int = 0, workers: int = 2, peer_python: str | None = None,
 
 def report(res: dict) -> None:
     """Print the figures of `run`."""
-    six = res["six_frequency"]
-    err = "n/a" if six["worst_error"] is None else f"{100 * six['worst_error']:.2f} %"
-    print(f"six-frequency U = 0 table, whole process {' '.join(six['args']) or '(defaults)'}:"
-          f" {six['seconds']:.2f} s, worst error {err}")
-    if "peer" in res:
-        peer = res["peer"]
-        print(f"peer (Capytaine, L = 20 R, {peer['panels']} panels): {peer['seconds']:.2f} s,"
-              f" worst error {100 * peer['worst_error']:.1f} %; peer / ours"
-              f" {peer['seconds'] / six['seconds']:.1f}")
+    peer = res.get("peer")
+    if peer is not None:
+        print(f"six-frequency U = 0 table, peer (Capytaine, L = 20 R, {peer['panels']} panels),"
+              f" whole process: {peer['seconds']:.2f} s, worst error"
+              f" {100 * peer['worst_error']:.1f} %")
+    for six in res["six_frequency"]:
+        err = "n/a" if six["worst_error"] is None else f"{100 * six['worst_error']:.2f} %"
+        ratio = "" if peer is None else f"; peer / this {peer['seconds'] / six['seconds']:.1f}"
+        print(f"six-frequency U = 0 table, coefficients {' '.join(six['args'])}, whole process:"
+              f" {six['seconds']:.2f} s, worst error {err}{ratio}")
     if "sweep" in res:
         fig = res["sweep"]
         print(f"{fig['cases']}-case sweep: serial {fig['serial_cases_per_s']:.2f} cases/s,"

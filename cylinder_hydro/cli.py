@@ -17,7 +17,6 @@ import sys
 import numpy as np
 
 from .coefficients import MODES, Case, Coefficients, RunSettings, UnsettledRunError, solve_case
-from .drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_item
 from .frequency_domain import DAMPING_ZONE, solve_frequency_domain
 from .geometry import GridSpec, Hull
 from .sweep import Failure, run_all
@@ -81,10 +80,13 @@ def _add_physics(p: argparse.ArgumentParser) -> None:
 
 
 def _add_resolution(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scheme", choices=("backward1", "backward2"), default="backward2",
+    # None when not given: a time-domain option given chooses the time-domain path.
+    p.add_argument("--scheme", choices=("backward1", "backward2"), default=None,
                    help="time differences: the paper's first-order or second-order (default)")
-    p.add_argument("--steps-per-period", type=_positive(int), default=RunSettings.steps_per_period)
-    p.add_argument("--periods", type=_positive(int), default=RunSettings.periods)
+    p.add_argument("--steps-per-period", type=_positive(int), default=None,
+                   help=f"time steps per period ({RunSettings.steps_per_period})")
+    p.add_argument("--periods", type=_positive(int), default=None,
+                   help=f"run length in periods ({RunSettings.periods})")
     p.add_argument("--panel-scale", type=_positive(float), default=1.0,
                    help="multiply every panel count (1 = the paper's 40 hull, 60 upstream)")
     p.add_argument("--fs-refinement", type=_positive(float), default=GridSpec.fs_refinement,
@@ -104,7 +106,7 @@ def _physics(args, draft_ratio: float) -> dict:
     """Return the keywords of Case.nondimensional that the physics and scheme options set."""
     return {"radius": args.radius, "g": args.g, "rho": args.rho,
             "hull": Hull(args.radius, draft_ratio * args.radius),
-            "fs_condition": args.fs_condition, "scheme": args.scheme}
+            "fs_condition": args.fs_condition, "scheme": args.scheme or "backward2"}
 
 
 def _sweep(args, func, items, label) -> list:
@@ -125,7 +127,8 @@ def _case(args, fn: float, omega: float, draft_ratio: float) -> Case:
         omega,
         fn,
         grid=GridSpec(fs_refinement=args.fs_refinement).scaled(args.panel_scale),
-        run=RunSettings(steps_per_period=args.steps_per_period, periods=args.periods),
+        run=RunSettings(steps_per_period=args.steps_per_period or RunSettings.steps_per_period,
+                        periods=args.periods or RunSettings.periods),
         **_physics(args, draft_ratio),
     )
 
@@ -158,20 +161,39 @@ def _print_table(results: list[Coefficients]) -> None:
     print("A in kg/m, B in kg/(m s), |F| in N/m per m of wave amplitude")
 
 
+def _solution_path(args) -> str:
+    """Return "time" or "frequency": the one asked for, or for "auto" the faster one.
+
+    The frequency-domain solve agrees with the time-domain runs within 1 % (with the
+    same damping zones, the runs at 100 steps per period) for every Fn of the paper and
+    w0 sqrt(R/g) = 0.4-1.5, and is the more accurate at the default resolution (it has no
+    time-step error); "auto" takes it unless a time-domain option is given.
+    """
+    timed = [name for name in ("scheme", "steps_per_period", "periods")
+             if getattr(args, name) is not None]
+    if args.path == "frequency" and timed:
+        raise ValueError(f"--{timed[0].replace('_', '-')} applies to the time-domain path"
+                         " only (--path time)")
+    if args.path == "auto":
+        return "time" if timed else "frequency"
+    return args.path
+
+
 def _coefficients(args) -> int:
     cases = _cases(args)
-    solve = solve_frequency_domain if args.path == "frequency" else solve_case
+    path = _solution_path(args)
+    solve = solve_frequency_domain if path == "frequency" else solve_case
     results = _sweep(args, solve, cases, _label)
     failures = _failures(results)
     done = [r for r in results if not isinstance(r, Failure)]
     if args.netcdf and done:
         from .dataset import coefficients_dataset, write_netcdf
 
-        write_netcdf(coefficients_dataset(done, path=args.path), args.netcdf)
+        write_netcdf(coefficients_dataset(done, path=path), args.netcdf)
     if args.json:
         c0 = cases[0]
-        out = {"R": c0.hull.radius, "rho": c0.rho, "g": c0.g, "path": args.path,
-               "records": [r.record() for r in done], "failures": failures}
+        out = {"R": c0.hull.radius, "rho": c0.rho, "g": c0.g, "path": path,
+               "records": [{**r.record(), "path": path} for r in done], "failures": failures}
         json.dump(out, sys.stdout)
         print()
     else:
@@ -182,9 +204,11 @@ def _coefficients(args) -> int:
 def _drift(args) -> int:
     from dataclasses import replace
 
+    from .drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_item
+
     free = args.body == "free"
     grid = replace(DRIFT_GRID, fs_refinement=args.fs_refinement).scaled(args.panel_scale)
-    run = replace(DRIFT_RUN, steps_per_period=args.steps_per_period)
+    run = replace(DRIFT_RUN, steps_per_period=args.steps_per_period or DRIFT_RUN.steps_per_period)
     cases = [drift_case(w, fn, args.periods, grid=grid, run=run, **_physics(args, d))
              for d in args.draft_ratio for fn in args.fn for w in args.omega]
     for c in cases:
@@ -262,10 +286,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fn", type=_floats, required=True, help="Froude numbers U/sqrt(gR)")
     p.add_argument("--omega", type=_floats, required=True, help="w0*sqrt(R/g), intrinsic")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--path", choices=("time", "frequency"), default="time",
-                   help="time-domain runs (default) or the harmonic solve of the same panels"
-                        f" (damping zones of {DAMPING_ZONE} wavelengths; no time step, no run"
-                        " length: --scheme, --steps-per-period and --periods do not apply)")
+    p.add_argument("--path", choices=("auto", "time", "frequency"), default="auto",
+                   help="time-domain runs, or the harmonic solve of the same panels (damping"
+                        f" zones of {DAMPING_ZONE} wavelengths, no time step, no run length);"
+                        " auto (default): the harmonic solve unless --scheme,"
+                        " --steps-per-period or --periods is given")
     p.add_argument("--netcdf", default=None, metavar="FILE",
                    help="also write the table as NetCDF, in Capytaine's names (xarray)")
     _add_physics(p)
@@ -283,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     # Drift needs the far field clean of the start-up transient and undamped by the step:
     # drift.DRIFT_RUN, as long as drift.drift_periods of each case unless --periods is
     # given; the panels are those of drift.DRIFT_GRID times --panel-scale.
-    p.set_defaults(run=_drift, periods=None, steps_per_period=DRIFT_RUN.steps_per_period)
+    p.set_defaults(run=_drift, periods=None, steps_per_period=None)
 
     p = sub.add_parser("figures", help="the paper's figures as PNG files")
     p.add_argument("--out", required=True, help="output directory")

@@ -168,16 +168,16 @@ def segment_derivative(grid: Grid, name: str, order: int, upwind: int = 0) -> sp
     order_idx = np.argsort(s_all)
     s_all = s_all[order_idx]
     col_all = [col_all[k] for k in order_idx]
-    D = derivative_matrix(s_all, order, upwind).tocoo()
-    own_rows = {int(np.flatnonzero(order_idx == k + 1)[0]): int(j) for k, j in enumerate(idx)}
-    rows, cols_out, vals = [], [], []
-    for r, c, v in zip(D.row, D.col, D.data, strict=True):
-        if r in own_rows:
-            for j, w in col_all[c]:
-                rows.append(own_rows[r])
-                cols_out.append(j)
-                vals.append(v * w)
-    return sp.csr_matrix((vals, (rows, cols_out)), shape=(grid.size, grid.size))
+    m = len(s_all)
+    # Nodes -> grid columns (a corner node is a combination of its neighbours' values) and
+    # the segment's own nodes -> their grid rows: the derivative is rows @ D @ columns.
+    pairs = [(k, j, w) for k, node in enumerate(col_all) for j, w in node]
+    k, j, w = (np.array(v) for v in zip(*pairs, strict=True))
+    columns_op = sp.csr_matrix((w, (k, j)), shape=(m, grid.size))
+    position = np.empty(m, dtype=int)
+    position[order_idx] = np.arange(m)
+    rows_op = sp.csr_matrix((np.ones(len(idx)), (idx, position[1:-1])), shape=(grid.size, m))
+    return sp.csr_matrix(rows_op @ derivative_matrix(s_all, order, upwind) @ columns_op)
 
 
 def hull_tangential_derivative(grid: Grid) -> sp.csr_matrix:

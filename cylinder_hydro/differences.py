@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -64,18 +66,33 @@ def derivative_matrix(s: np.ndarray, order: int, upwind: int = 0) -> sp.csr_matr
     (i-2, i-1, i) or (i, i+1, i+2): second order, and dissipative for the short
     waves that central differences leave undamped (as Dawson's upstream
     differences for steady ship waves).
+
+    The weights of every row are those of :func:`fornberg_weights`, found at once as
+    the solutions of the rows' small Vandermonde systems (the moment conditions
+    sum_j w_j h_j^m = order! delta_m,order for h_j = s_j - s_i), in units of the local
+    spacing so that every system is well conditioned.
     """
+    s = np.asarray(s, float)
     n = len(s)
+    i = np.arange(n)
+    width = np.where((order == 1) | ((i > 0) & (i < n - 1)), 3, 4)
+    shift = upwind if order == 1 else 0
     rows, cols, vals = [], [], []
-    for i in range(n):
-        width = 3 if (order == 1 or 0 < i < n - 1) else 4
-        shift = upwind if order == 1 else 0
-        lo = int(np.clip(i - width // 2 - shift, 0, n - width))
-        idx = np.arange(lo, lo + width)
-        rows.extend([i] * width)
-        cols.extend(idx)
-        vals.extend(fornberg_weights(s[i], s[idx], order))
-    return sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    for w in np.unique(width):
+        at = i[width == w]
+        lo = np.clip(at - w // 2 - shift, 0, n - w)
+        idx = lo[:, None] + np.arange(w)
+        h = s[idx] - s[at, None]
+        scale = np.abs(h).max(axis=1, keepdims=True)
+        powers = (h / scale)[:, None, :] ** np.arange(w)[None, :, None]
+        rhs = np.zeros((len(at), w))
+        rhs[:, order] = math.factorial(order)
+        weights = np.linalg.solve(powers, rhs[..., None])[..., 0] / scale**order
+        rows.append(np.repeat(at, w))
+        cols.append(idx.ravel())
+        vals.append(weights.ravel())
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(n, n))
 
 
 def arc_length(points: np.ndarray) -> np.ndarray:

@@ -149,7 +149,8 @@ class FrequencyDomainModel:
         self.forcing_scale[fs] = 1.0 / c.gravity
         D, E = influence_matrices(grid)
         self._E = E
-        self.lu = la.lu_factor(D - E @ self.boundary.toarray(), check_finite=True)
+        # E P by the sparse P (nnz x N), not as a dense N x N x N product.
+        self.lu = la.lu_factor(D - (self.boundary.T @ E.T).T, check_finite=True)
         self.pressure = HullPressure(grid, flow, case.rho)
         self._hull = grid.index("hull")
 

@@ -18,14 +18,15 @@ def _run(*args):
 
 
 def test_coefficients_json_layout_and_values():
-    proc = _run("coefficients", "--fn", "0,0.07", "--omega", "0.8", "--json",
+    proc = _run("coefficients", "--fn", "0,0.07", "--omega", "0.8", "--json", "--path", "time",
                 "--radius", "2.0", "--rho", "1000", "--g", "9.8")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert (out["R"], out["rho"], out["g"], out["path"]) == (2.0, 1000.0, 9.8, "time")
     assert [r["fn"] for r in out["records"]] == pytest.approx([0.0, 0.07])
     for rec in out["records"]:
-        assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force"}
+        assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force", "path"}
+        assert rec["path"] == "time"
         assert rec["omega0"] == pytest.approx(0.8)
         assert np.shape(rec["A"]) == (2, 2) and np.shape(rec["B"]) == (2, 2)
         assert set(rec["exciting_force"]) == {"sway", "heave"}
@@ -45,13 +46,33 @@ def test_coefficients_json_layout_and_values():
     assert "[2/2]" in proc.stderr
 
 
+@pytest.mark.parametrize(("options", "path"), [
+    ((), "frequency"), (("--periods", "12"), "time"), (("--scheme", "backward1"), "time"),
+    (("--steps-per-period", "40", "--path", "time"), "time"),
+])
+def test_coefficients_path_is_the_faster_unless_a_time_domain_option_is_given(options, path):
+    from cylinder_hydro.cli import _solution_path, build_parser
+
+    args = build_parser().parse_args(["coefficients", "--fn", "0", "--omega", "1", *options])
+    assert _solution_path(args) == path
+
+
+def test_frequency_path_refuses_time_domain_options():
+    proc = _run("coefficients", "--fn", "0", "--omega", "1", "--path", "frequency",
+                "--steps-per-period", "40")
+    assert proc.returncode == 2
+    assert "--steps-per-period applies to the time-domain path only" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
 def test_coefficients_frequency_path():
     proc = _run("coefficients", "--fn", "0.07", "--omega", "1.0", "--json", "--path", "frequency")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert out["path"] == "frequency"
     (rec,) = out["records"]
-    assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force"}
+    assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force", "path"}
+    assert rec["path"] == "frequency"
     ref = solve_frequency_domain(Case.nondimensional(1.0, 0.07))
     assert np.array(rec["A"]) == pytest.approx(ref.added_mass, rel=1e-9)
     assert np.array(rec["B"]) == pytest.approx(ref.damping, rel=1e-9)

@@ -17,6 +17,20 @@ def test_fornberg_weights_are_exact_for_polynomials():
             assert np.dot(w, x**p) == pytest.approx(exact, abs=1e-10)
 
 
+@pytest.mark.parametrize(("order", "upwind"), [(1, -1), (1, 0), (1, 1), (2, 0)])
+def test_derivative_matrix_rows_are_fornbergs_weights_on_a_graded_grid(order, upwind):
+    # Graded as the free surface: spacing from 0.01 to 1 m, so the rows' scales differ 100x.
+    s = np.cumsum(np.geomspace(0.01, 1.0, 60))
+    D = derivative_matrix(s, order, upwind).toarray()
+    n = len(s)
+    for i in range(n):
+        width = 3 if (order == 1 or 0 < i < n - 1) else 4
+        lo = int(np.clip(i - width // 2 - (upwind if order == 1 else 0), 0, n - width))
+        expected = np.zeros(n)
+        expected[lo:lo + width] = fornberg_weights(s[i], s[lo:lo + width], order)
+        np.testing.assert_allclose(D[i], expected, rtol=1e-10, atol=1e-10 * np.abs(expected).max())
+
+
 @pytest.mark.parametrize("upwind", [-1, 0, 1])
 def test_derivative_matrices_converge_at_second_order(upwind):
     errs = []
