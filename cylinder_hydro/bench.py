@@ -297,7 +297,7 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
             node.estimator.wait_for_workers()
             msg = Float64(data=float(e))
             t0 = time.perf_counter()
-            node._on_elevation(msg)
+            node._on_sample(msg, {"publication_sequence_number": i + 1})
             times[i] = time.perf_counter() - t0
             inner[i] = node.last_output.diagnostics.latency
         ready = node.last_output is not None and node.last_output.diagnostics.ready

@@ -4,7 +4,8 @@ Subcommands: ``coefficients`` (added mass, damping, exciting forces),
 ``figures`` (the paper's figures as PNG files), ``demo`` (wave_source and
 wave_load_node in one process, recorded to MCAP), ``soak`` (a long estimator
 run, RSS and step time at intervals), ``replay`` (a recording's inputs onto their
-topics) and ``check`` (a node recording recomputed offline).  Invalid arguments give a
+topics), ``check`` (a node recording recomputed offline) and ``recover`` (a cut
+recording rewritten as a complete file).  Invalid arguments give a
 one-line error and exit status 2.
 """
 
@@ -220,6 +221,12 @@ def _check(args) -> int:
     return check_main(args)
 
 
+def _recover(args) -> int:
+    from .recording.recover import main as recover_main
+
+    return recover_main(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of ``cylinder-hydro``."""
     parser = _Parser(prog="cylinder-hydro", description=__doc__.splitlines()[0])
@@ -312,6 +319,11 @@ def build_parser() -> argparse.ArgumentParser:
                         " recorded value (1e-9)")
     p.add_argument("--plot", default=None, help="PNG of recorded vs recomputed forces")
     p.set_defaults(run=_check)
+
+    p = sub.add_parser("recover", help="rewrite a cut recording as a complete MCAP file")
+    p.add_argument("source", help="the cut MCAP file or rosbag2 bag directory")
+    p.add_argument("target", help="new *.mcap file, or bag directory (must not exist)")
+    p.set_defaults(run=_recover)
     return parser
 
 

@@ -12,6 +12,11 @@ ones, message by message:
 - ``motion/pose`` (m) and ``motion/twist`` (m/s): [x, z] of the body's position and
   velocity, one per sample for a free body.
 
+Samples the node never received (gaps in the publication sequence numbers, marked by the
+node on ``wave_elevation/lost``, std_msgs/UInt64, the count lost before the next sample)
+are counted in `CheckResult.lost_samples`; a recording with lost samples does not pass,
+as its outputs are not those of the stream that was published.
+
 The node's outputs depend on the samples only, not on its worker threads' timing
 (``build_delay``, :mod:`cylinder_hydro.loads`), so a faithful recording is reproduced to
 the last bit on the same machine and libraries; on others, to round-off.
@@ -31,6 +36,9 @@ import numpy as np
 
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
 from cylinder_hydro.recording.reader import Bag, BagError
+
+LOST_SUFFIX = "lost"
+"""The recording-only topic ``<elevation topic>/lost`` marks samples lost before a sample."""
 
 NODE_ONLY_PARAMETERS = ("frame_id", "record_path")
 """wave_load_node parameters that are not the estimator's (no effect on the numbers)."""
@@ -120,6 +128,10 @@ class CheckResult:
         Parameters taken at their defaults (not recorded) or ignored (unknown).
     drift_steps : np.ndarray of shape (k,)
         Step index of each recomputed drift value.
+    lost_samples : int
+        Elevation samples published but never received by the node (its gap marks).
+    gaps : int
+        Places where samples were lost.
     """
 
     steps: int
@@ -127,10 +139,12 @@ class CheckResult:
     outputs: dict[str, OutputDeviation]
     notes: tuple[str, ...] = ()
     drift_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    lost_samples: int = 0
+    gaps: int = 0
 
     def passes(self, tolerance: float) -> bool:
-        """Whether every output passes (`OutputDeviation.passes`)."""
-        return all(o.passes(tolerance) for o in self.outputs.values())
+        """Whether no sample was lost and every output passes (`OutputDeviation.passes`)."""
+        return self.lost_samples == 0 and all(o.passes(tolerance) for o in self.outputs.values())
 
 
 def _field(message: Any, path: str) -> float:
@@ -211,16 +225,21 @@ def check_recording(bag: Bag) -> CheckResult:
     if not parameters:
         raise BagError(f"{bag.path}: no wave_load_node parameter record: not a node recording")
     elevation, current_topic, output_topics = _topics(bag)
+    lost_topic = f"{elevation}/{LOST_SUFFIX}"
     config, notes = estimator_config(parameters)
     by_topic = {topic: name for name, topic in output_topics.items()}
     recorded: dict[str, list[list[float]]] = {name: [] for name in OUTPUTS}
     recomputed: dict[str, list[list[float]]] = {name: [] for name in OUTPUTS}
     drift_steps = []
     current = 0.0
-    steps = 0
+    steps = lost = gaps = 0
+    topics = [elevation, current_topic, lost_topic, *output_topics.values()]
     with WaveLoadEstimator(config) as estimator:
-        for message in bag.messages([elevation, current_topic, *output_topics.values()]):
-            if message.topic == current_topic:
+        for message in bag.messages(topics):
+            if message.topic == lost_topic:
+                lost += message.message.data
+                gaps += 1
+            elif message.topic == current_topic:
                 current = message.message.data
             elif message.topic == elevation:
                 out = estimator.step(message.message.data, current,
@@ -246,7 +265,8 @@ def check_recording(bag: Bag) -> CheckResult:
         for name, (_, unit, _) in OUTPUTS.items()
         if name == "first_order" or recorded[name] or recomputed[name]
     }
-    return CheckResult(steps, config.time_step, outputs, notes, np.array(drift_steps, int))
+    return CheckResult(steps, config.time_step, outputs, notes, np.array(drift_steps, int),
+                       lost, gaps)
 
 
 def format_report(result: CheckResult, tolerance: float) -> list[str]:
@@ -271,10 +291,13 @@ def format_report(result: CheckResult, tolerance: float) -> list[str]:
             + ("" if o.passes(tolerance) else "  FAIL")
         )
     failed = [o.name for o in result.outputs.values() if not o.passes(tolerance)]
+    if result.lost_samples:
+        lines.append(f"FAIL: {result.lost_samples} elevation samples lost before the node "
+                     f"(at {result.gaps} places in the publication sequence)")
     if failed:
         lines.append(f"FAIL: {', '.join(failed)} beyond the relative tolerance {tolerance:g}"
                      " or with a different count")
-    else:
+    elif not result.lost_samples:
         lines.append(f"ok: every output within the relative tolerance {tolerance:g}")
     return lines
 

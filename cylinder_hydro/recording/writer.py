@@ -22,10 +22,13 @@ Beyond rosbag2: the node's parameters go into MCAP metadata records named
 parameters). A later record supersedes an earlier one.
 
 Durability: the open chunk is closed and handed to the operating system at most
-``flush_interval_s`` of wall time after its first message (a background thread does it), and
-also every ``flush_every`` messages if set. A process killed with SIGKILL therefore loses only
-the messages after the last flush; the file then has no summary, and `reader.open_bag` reads
-what is there and reports the truncation. ``fsync=True`` also syncs the file to disk at each
+``flush_interval_s`` (default 1 s) of wall time after its first message (a background thread
+does it), and also every ``flush_every`` messages if set. A process killed with SIGKILL
+therefore loses only the messages after the last flush; the file then has no summary:
+`reader.open_bag` reads what is there and reports the truncation, and
+`recover.recover_bag` rewrites it as a complete file. Messages written inside `atomic` are
+flushed together or not at all (the node writes each sample's input and outputs so, and a
+cut recording then holds whole samples). ``fsync=True`` also syncs the file to disk at each
 flush, which only matters for a machine that loses power.
 
 Target: a path ending in ``.mcap`` is written as that single file. Any other path is made a
@@ -39,7 +42,8 @@ import json
 import os
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -119,9 +123,10 @@ def _dump_yaml(data: Any) -> str:
 
 
 class _Topic:
-    """What the writer keeps about one topic."""
+    """What the writer keeps about one topic; ``qos`` in the form of `qos_profiles_yaml`."""
 
-    def __init__(self, channel_id: int, type_name: str, qos: QoSProfile, type_hash: str):
+    def __init__(self, channel_id: int, type_name: str, qos: list[dict[str, Any]],
+                 type_hash: str):
         self.channel_id = channel_id
         self.type_name = type_name
         self.qos = qos
@@ -149,8 +154,8 @@ class BagWriter:
     fsync : bool
         Call ``os.fsync`` at each flush.
     chunk_size : int
-        Uncompressed bytes after which a chunk is closed regardless of time (rosbag2's
-        default, 768 KiB).
+        Message bytes after which a chunk is closed regardless of time, at the end of the
+        write or `atomic` block that reaches it (rosbag2's default, 768 KiB).
 
     Attributes
     ----------
@@ -187,16 +192,22 @@ class BagWriter:
             self.bag_directory = target
             self.mcap_path = target / f"{target.name}_0.mcap"
         self._file = open(self.mcap_path, "xb")
+        # The mcap writer never closes a chunk by itself (it could, in the middle of an
+        # `atomic` block): this class closes it at chunk_size, between blocks.
         self._writer = Writer(
-            self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression]
+            self._file, chunk_size=2**62, compression=_COMPRESSION[compression]
         )
+        self._chunk_size = chunk_size
+        self._pending_bytes = 0
         self._writer.start(profile="ros2", library=LIBRARY)
         # The header on disk at once: a writer killed before its first flush leaves an MCAP
         # file with no messages rather than an empty file.
         self._file.flush()
         self._fsync = fsync
         self._flush_every = flush_every
-        self._lock = threading.Lock()
+        # Re-entrant: `atomic` holds it around the writes of a group.
+        self._lock = threading.RLock()
+        self._atomic_depth = 0
         # Wakes the flusher thread when a first unflushed message arrives, and at close.
         self._wake = threading.Condition(self._lock)
         # time.monotonic() of the first message not yet flushed, None when all are.
@@ -250,28 +261,56 @@ class BagWriter:
             If the type's definition is not installed.
         """
         type_name = msg_type if isinstance(msg_type, str) else type_name_of(msg_type)
+        profiles = qos_profiles_yaml([QoSProfile(depth=10) if qos is None else qos])
+        self._add_channel(
+            topic, type_name, "ros2msg", message_definition(type_name),
+            {"offered_qos_profiles": _dump_yaml(profiles),
+             "topic_type_hash": type_description_hash(type_name)},
+        )
+
+    def add_recorded_topic(self, topic: str, type_name: str, schema_encoding: str,
+                           definition: str, metadata: Mapping[str, str]) -> None:
+        """Declare a topic as another bag recorded it: its schema and channel metadata as they are.
+
+        Parameters
+        ----------
+        topic : str
+            Fully qualified topic name.
+        type_name : str
+            ``pkg/msg/Type``.
+        schema_encoding : str
+            ``"ros2msg"`` or ``"ros2idl"``.
+        definition : str
+            The schema text.
+        metadata : mapping of str to str
+            The channel metadata (rosbag2: ``offered_qos_profiles``, ``topic_type_hash``).
+
+        Raises
+        ------
+        ValueError
+            If the topic is not fully qualified or was already added.
+        """
+        self._add_channel(topic, type_name, schema_encoding, definition, dict(metadata))
+
+    def _add_channel(self, topic: str, type_name: str, schema_encoding: str, definition: str,
+                     metadata: dict[str, str]) -> None:
         if not topic.startswith("/"):
             raise ValueError(f"topic must be fully qualified (start with '/'), got {topic!r}")
-        profile = QoSProfile(depth=10) if qos is None else qos
+        profiles = yaml.safe_load(metadata.get("offered_qos_profiles") or "[]") or []
         with self._lock:
             self._check_open()
             if topic in self._topics:
                 raise ValueError(f"topic {topic} was already added")
             if type_name not in self._schemas:
                 self._schemas[type_name] = self._writer.register_schema(
-                    type_name, "ros2msg", message_definition(type_name).encode()
+                    type_name, schema_encoding, definition.encode()
                 )
-            type_hash = type_description_hash(type_name)
             channel_id = self._writer.register_channel(
-                topic,
-                "cdr",
-                self._schemas[type_name],
-                {
-                    "offered_qos_profiles": _dump_yaml(qos_profiles_yaml([profile])),
-                    "topic_type_hash": type_hash,
-                },
+                topic, "cdr", self._schemas[type_name], metadata
             )
-            self._topics[topic] = _Topic(channel_id, type_name, profile, type_hash)
+            self._topics[topic] = _Topic(
+                channel_id, type_name, profiles, metadata.get("topic_type_hash", "")
+            )
 
     def write(
         self, topic: str, msg: Any, log_time_ns: int, publish_time_ns: int | None = None
@@ -325,13 +364,28 @@ class BagWriter:
             self._writer.add_message(entry.channel_id, log_time_ns, bytes(data), publish)
             entry.count += 1
             self._count += 1
+            self._pending_bytes += len(data)
             self._start = min(self._start, log_time_ns)
             self._end = max(self._end, log_time_ns)
             if self._pending_since is None:
                 self._pending_since = time.monotonic()
                 self._wake.notify()
-            if self._flush_every is not None and self._count - self._flushed >= self._flush_every:
-                self._flush_locked()
+            self._flush_if_due()
+
+    @contextmanager
+    def atomic(self) -> Iterator[None]:
+        """Hold off every flush while the block writes: its messages reach the file together.
+
+        Other threads' writes wait until the block ends. Blocks may nest.
+        """
+        with self._lock:
+            self._atomic_depth += 1
+            try:
+                yield
+            finally:
+                self._atomic_depth -= 1
+                if not self._closed:
+                    self._flush_if_due()
 
     def write_parameters(self, parameters: Mapping[str, Any]) -> None:
         """Store the node's parameters as a metadata record, flushed at once.
@@ -341,11 +395,29 @@ class BagWriter:
         parameters : mapping of str to JSON-serialisable value
             Parameter name to value (bool, int, float, str or lists of them).
         """
-        data = {name: json.dumps(value) for name, value in parameters.items()}
+        self.write_metadata(
+            PARAMETERS_METADATA_NAME,
+            {name: json.dumps(value) for name, value in parameters.items()},
+        )
+
+    def write_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """Write an MCAP metadata record, flushed at once (in an `atomic` block, with it).
+
+        Parameters
+        ----------
+        name : str
+            The record's name.
+        data : mapping of str to str
+            Its key-value pairs.
+        """
         with self._lock:
             self._check_open()
-            self._writer.add_metadata(PARAMETERS_METADATA_NAME, data)
-            self._flush_locked()
+            self._writer.add_metadata(name, dict(data))
+            if self._atomic_depth == 0:
+                self._flush_locked()
+            elif self._pending_since is None:
+                self._pending_since = time.monotonic()
+                self._wake.notify()
 
     def flush(self) -> None:
         """Close the open chunk and hand everything written to the operating system."""
@@ -405,12 +477,21 @@ class BagWriter:
         if self._flush_error is not None:
             raise OSError(f"periodic flush of {self.mcap_path} failed") from self._flush_error
 
+    def _flush_if_due(self) -> None:
+        if self._atomic_depth:
+            return
+        if self._pending_bytes >= self._chunk_size or (
+                self._flush_every is not None
+                and self._count - self._flushed >= self._flush_every):
+            self._flush_locked()
+
     def _flush_locked(self) -> None:
         self._writer.flush()
         if self._fsync:
             os.fsync(self._file.fileno())
         self._flushed = self._count
         self._pending_since = None
+        self._pending_bytes = 0
 
     def _flush_periodically(self, interval_s: float) -> None:
         # Sleeps until the first unflushed message is interval_s old, so no message waits
@@ -446,7 +527,7 @@ class BagWriter:
                         "name": topic,
                         "type": entry.type_name,
                         "serialization_format": "cdr",
-                        "offered_qos_profiles": qos_profiles_yaml([entry.qos]),
+                        "offered_qos_profiles": entry.qos,
                         "type_description_hash": entry.type_hash,
                     },
                     "message_count": entry.count,

@@ -1,7 +1,18 @@
 """What the two nodes share: the QoS of their topics and how parameters are declared.
 
-``wave_elevation`` is reliable with a depth of 100 so that no sample is dropped (each is a
-BEM step); ``current_speed`` keeps the latest value only; outputs are reliable, depth 10.
+- ``wave_elevation`` (`ELEVATION_QOS`): reliable, keep-all. Each sample is a BEM step, so
+  the subscription keeps every sample that has not been stepped yet, up to Fast DDS's
+  default resource limit of 5,000 samples (about 0.3 MB of Float64 messages); beyond it,
+  the reader stops acknowledging and a keep-all publisher waits (its ``publish`` blocks)
+  until the node has caught up. A keep-last publisher instead overwrites its oldest
+  unacknowledged samples, which the node then counts as lost (publication sequence
+  gaps, docs/robustness.md).
+- ``current_speed`` (`CURRENT_QOS`): reliable, the latest value only.
+- outputs (`OUTPUT_QOS`): reliable, keep-last 1,000: a subscriber may fall up to 1,000
+  messages per topic behind (50 s at 20 Hz) before it loses one, and a slow subscriber
+  never stalls the node. A subscriber should be reliable with keep-all (or keep-last with
+  the number of messages it may fall behind): rclpy's default depth of 10 loses messages
+  as soon as its executor is briefly busy.
 """
 
 from __future__ import annotations
@@ -13,11 +24,13 @@ from rcl_interfaces.msg import (
     ParameterType,
 )
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-ELEVATION_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+ELEVATION_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 CURRENT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+SUBSCRIBER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+"""What a subscriber to the node's outputs should use (reliable, keep-all)."""
 
 
 def declare_parameters(node: Node, floats: dict, integers: dict, strings: dict,

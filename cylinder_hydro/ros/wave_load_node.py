@@ -3,7 +3,9 @@
 Topics (names relative to the node's namespace):
 
 - subscribes ``wave_elevation`` (std_msgs/Float64, m): one sample per ``time_step``, each
-  sample one BEM step (reliable, depth 100, so that no sample is dropped);
+  sample one BEM step (reliable, keep-all, `interface.ELEVATION_QOS`); samples lost on the
+  way are counted from the publication sequence numbers (`sequence.SequenceGaps`),
+  reported as ERROR diagnostics and marked in the recording;
 - subscribes ``current_speed`` (std_msgs/Float64, m/s): the latest value is used; 0 until
   one arrives;
 - publishes ``wave_force/first_order`` (geometry_msgs/WrenchStamped, N, frame
@@ -45,7 +47,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, UInt64
 from threadpoolctl import threadpool_limits
 
 from cylinder_hydro.loads import EstimatorConfig, StepOutput, WaveLoadEstimator, finite_pair
@@ -57,8 +59,10 @@ from cylinder_hydro.ros.interface import (
     declare_parameters,
     parameter_help,
 )
+from cylinder_hydro.ros.sequence import SequenceGaps
 
 NODE_NAME = "wave_load_node"
+_LOST = "elevation samples lost"  # the ERROR diagnostic of a sequence gap
 
 # name: (default, low, high, description). Floats are SI; the ranges are enforced by rclpy.
 FLOAT_PARAMETERS = {
@@ -147,6 +151,9 @@ class WaveLoadNode(Node):
         self.frame_id = self.get_parameter("frame_id").value
         self._current = 0.0
         self.samples = 0
+        self.gaps = SequenceGaps()
+        # Nodes in different namespaces publish distinct statuses on a shared /diagnostics.
+        self._status_name = f"{self.get_fully_qualified_name()}: wave load estimator"
         self.latencies: deque[float] = deque(maxlen=100_000)
         self.last_output: StepOutput | None = None
         self._diagnostics_every = max(1, round(1.0 / config.time_step))
@@ -167,7 +174,7 @@ class WaveLoadNode(Node):
         # them in that order; replay relies on it).
         self._sub_current = self.create_subscription(Float64, "current_speed",
                                                      self._on_current, CURRENT_QOS)
-        self._sub_eta = self.create_subscription(Float64, "wave_elevation", self._on_elevation,
+        self._sub_eta = self.create_subscription(Float64, "wave_elevation", self._on_sample,
                                                  ELEVATION_QOS)
         self._recorder = None
         record_path = self.get_parameter("record_path").value
@@ -217,8 +224,17 @@ class WaveLoadNode(Node):
 
     def _open_recording(self, path: str) -> None:
         from cylinder_hydro.recording import BagWriter
+        from cylinder_hydro.recording.check import LOST_SUFFIX
 
-        self._recorder = BagWriter(path)
+        try:
+            self._recorder = BagWriter(path)
+        except OSError as error:  # exists, no such directory, not writable, ...
+            raise spin.UsageError(
+                f"record_path {path}: cannot record there: {error.strerror or error}"
+            ) from None
+        # Recording only (nothing publishes it): samples lost before the next elevation.
+        self._lost_topic = f"{self._sub_eta.topic_name}/{LOST_SUFFIX}"
+        self._recorder.add_topic(self._lost_topic, UInt64)
         for endpoint, kind, qos in (
             (self._sub_eta, Float64, ELEVATION_QOS),
             (self._sub_current, Float64, CURRENT_QOS),
@@ -233,8 +249,11 @@ class WaveLoadNode(Node):
         self.get_logger().info(f"recording to {self._recorder.mcap_path}")
 
     def _record(self, endpoint, msg, time_ns: int) -> None:
+        self._record_on(endpoint.topic_name, msg, time_ns)
+
+    def _record_on(self, topic: str, msg, time_ns: int) -> None:
         if self._recorder is not None:
-            self._recorder.write(endpoint.topic_name, msg, max(0, time_ns))
+            self._recorder.write(topic, msg, max(0, time_ns))
 
     # -- callbacks --------------------------------------------------------------------
 
@@ -242,17 +261,28 @@ class WaveLoadNode(Node):
         self._current = msg.data
         self._record(self._sub_current, msg, self.get_clock().now().nanoseconds)
 
-    def _on_elevation(self, msg: Float64) -> None:
+    def _on_sample(self, msg: Float64, info: dict) -> None:
+        # A sample's input and outputs reach the recording together: a killed node leaves
+        # whole samples in it.
+        if self._recorder is None:
+            self._on_elevation(msg, info)
+        else:
+            with self._recorder.atomic():
+                self._on_elevation(msg, info)
+
+    def _on_elevation(self, msg: Float64, info: dict) -> None:
         now = self.get_clock().now()
+        notes = self._sequence_notes(info.get("publication_sequence_number"), now.nanoseconds)
         self._record(self._sub_eta, msg, now.nanoseconds)
         try:
             out = self.estimator.step(msg.data, self._current, received=now.nanoseconds * 1e-9)
         except Exception as error:  # a bug: keep the node up, publish no number, say so
             self.get_logger().error(f"estimator step failed: {error!r}", once=True)
-            self._publish_failure(f"estimator step failed: {error!r}", now)
+            self._publish_failure("; ".join([*notes, f"estimator step failed: {error!r}"]), now)
             return
         if not (finite_pair(out.first_order) and (out.drift is None or finite_pair(out.drift))):
-            self._publish_failure("estimator returned a non-finite force: not published", now)
+            self._publish_failure("; ".join(
+                [*notes, "estimator returned a non-finite force: not published"]), now)
             return
         self.samples += 1
         self.last_output = out
@@ -277,28 +307,49 @@ class WaveLoadNode(Node):
             self._pub_twist.publish(twist)
             self._record(self._pub_pose, pose, now.nanoseconds)
             self._record(self._pub_twist, twist, now.nanoseconds)
-        if out.diagnostics.warnings or self.samples % self._diagnostics_every == 1:
-            diag = self._diagnostics(out, stamp)
+        if notes or out.diagnostics.warnings or self.samples % self._diagnostics_every == 1:
+            diag = self._diagnostics(out, stamp, notes)
             self._pub_diag.publish(diag)
             self._record(self._pub_diag, diag, now.nanoseconds)
 
+    def _sequence_notes(self, sequence: int | None, time_ns: int) -> list[str]:
+        """Check a sample's publication sequence number; mark a loss in the recording.
+
+        Returns the diagnostic messages for the sample: ``elevation samples lost`` (ERROR)
+        or ``elevation sequence restarted`` (WARN), or none.
+        """
+        gap = self.gaps.arrived(sequence)
+        if gap is None:
+            return []
+        if gap.restarted:
+            return [f"elevation sequence restarted: publication sequence number {gap.last} "
+                    f"after {gap.first} (a new or restarted publisher, or several)"]
+        if self._recorder is not None:
+            self._record_on(self._lost_topic, UInt64(data=gap.lost), time_ns)
+        self.get_logger().error(
+            f"{gap.lost} elevation samples lost before this one "
+            f"({self.gaps.lost} in total)", throttle_duration_sec=1.0)
+        return [f"{_LOST}: {gap.lost} (publication sequence numbers "
+                f"{gap.first} to {gap.last}) never arrived, {self.gaps.lost} in total"]
+
     def _publish_failure(self, message: str, now) -> None:
         status = DiagnosticStatus(level=DiagnosticStatus.ERROR, message=message,
-                                  name=f"{self.get_name()}: wave load estimator",
-                                  hardware_id=self.frame_id)
+                                  name=self._status_name,
+                                  hardware_id=self.get_fully_qualified_name())
         diag = DiagnosticArray(status=[status])
         diag.header.stamp = now.to_msg()
         self._pub_diag.publish(diag)
         self._record(self._pub_diag, diag, now.nanoseconds)
 
-    def _diagnostics(self, out: StepOutput, stamp) -> DiagnosticArray:
+    def _diagnostics(self, out: StepOutput, stamp, notes: list[str]) -> DiagnosticArray:
         d = out.diagnostics
         status = DiagnosticStatus()
-        status.name = f"{self.get_name()}: wave load estimator"
-        status.hardware_id = self.frame_id
-        if d.warnings:
-            status.level = DiagnosticStatus.ERROR if d.errors else DiagnosticStatus.WARN
-            status.message = "; ".join(d.warnings)
+        status.name = self._status_name
+        status.hardware_id = self.get_fully_qualified_name()
+        if notes or d.warnings:
+            lost = any(n.startswith(_LOST) for n in notes)
+            status.level = DiagnosticStatus.ERROR if d.errors or lost else DiagnosticStatus.WARN
+            status.message = "; ".join([*notes, *d.warnings])
         elif not d.ready:
             status.level = DiagnosticStatus.OK
             status.message = "identifying the wave / starting the model"
@@ -318,6 +369,8 @@ class WaveLoadNode(Node):
             "switching model": d.switching,
             "ready": d.ready,
             "samples": self.samples,
+            "samples lost": self.gaps.lost,
+            "sample gaps": self.gaps.gaps,
         }
         for j, tone in enumerate(d.wave[:5]):
             values[f"wave {j} amplitude (m)"] = tone.amplitude
