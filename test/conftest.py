@@ -19,12 +19,15 @@ if sys.prefix not in _ament_prefixes:
 
 # Domain IDs 0..101 keep Fast DDS's ports below Linux's ephemeral port range. ROS's default
 # (0) and the session's own domain are left to processes that did not ask for one.
-_DOMAIN_IDS = 102
+# CYLINDER_HYDRO_TEST_DOMAINS=LOW-HIGH confines the tests to those domains instead (a
+# machine shared with other test runs).
+_DOMAIN_RANGE = os.environ.get('CYLINDER_HYDRO_TEST_DOMAINS')
+_LOW, _HIGH = map(int, _DOMAIN_RANGE.split('-')) if _DOMAIN_RANGE else (0, 101)
 _RESERVED_DOMAINS = {0, int(os.environ.get('ROS_DOMAIN_ID', '0'))}
 # Start at a pid-dependent offset so that concurrent pytest runs rarely share a domain.
 _free_domains = (
     domain
-    for domain in ((os.getpid() + step) % _DOMAIN_IDS for step in itertools.count())
+    for domain in (_LOW + (os.getpid() + step) % (_HIGH - _LOW + 1) for step in itertools.count())
     if domain not in _RESERVED_DOMAINS
 )
 
@@ -36,7 +39,8 @@ def ros_domain_id(monkeypatch):
     Returns
     -------
     int
-        The domain ID, in 1..101 and different from the session's ROS_DOMAIN_ID.
+        The domain ID, in 1..101 (or CYLINDER_HYDRO_TEST_DOMAINS) and different from the
+        session's ROS_DOMAIN_ID.
     """
     domain = next(_free_domains)
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))

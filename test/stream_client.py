@@ -4,14 +4,17 @@ Publishes elevation samples (n = 0, 1, ...: 0.1 cos(3 n 0.05 + 0.3) m) to a runn
 wave_load_node and collects its first-order and drift wrenches and diagnostics with the
 subscriber QoS the README recommends. Modes: ``burst`` (as fast as publish() returns),
 ``lockstep`` (each sample once the previous one's wrench is heard) and ``rate`` (at
-``--rate`` Hz). SIGINT or SIGTERM stops publishing; the client then listens for
-``--linger`` s and writes what it published and heard to ``--out`` (JSON).
+``--rate`` Hz). It prints ``publishing`` when it starts. SIGINT or SIGTERM stops
+publishing; the client then listens until nothing more arrives for ``--linger`` s and
+writes what it published and heard to ``--out`` (JSON; ``first_times``: when each
+first-order wrench arrived, ``time.monotonic()``, which all processes share on Linux).
 """
 
 import argparse
 import json
 import math
 import signal
+import sys
 import threading
 import time
 
@@ -40,17 +43,17 @@ def main():
                         help='keep-last depth of the publisher; 0: ELEVATION_QOS (keep-all)')
     parser.add_argument('--linger', type=float, default=3.0)
     parser.add_argument('--out', required=True)
-    args = parser.parse_args()
+    args = parser.parse_args(rclpy.utilities.remove_ros_args(sys.argv)[1:])
 
     stop, done = threading.Event(), threading.Event()  # stop publishing; stop listening
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('stream_client')
     qos = ELEVATION_QOS if args.publisher_depth == 0 else QoSProfile(
         depth=args.publisher_depth, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(Float64, 'wave_elevation', qos)
-    heard = {'first': [], 'drift': [], 'diagnostics': []}
+    heard = {'first': [], 'first_times': [], 'drift': [], 'diagnostics': []}
     lock = threading.Lock()
 
     def collect(key, convert):
@@ -67,8 +70,12 @@ def main():
                  'hardware_id': s.hardware_id, 'values': {kv.key: kv.value for kv in s.values}}
                 for s in m.status]
 
-    node.create_subscription(WrenchStamped, 'wave_force/first_order', collect('first', force),
-                             SUBSCRIBER_QOS)
+    def first(msg):
+        with lock:
+            heard['first'].append(force(msg))
+            heard['first_times'].append(time.monotonic())
+
+    node.create_subscription(WrenchStamped, 'wave_force/first_order', first, SUBSCRIBER_QOS)
     node.create_subscription(WrenchStamped, 'wave_force/drift', collect('drift', force),
                              SUBSCRIBER_QOS)
     node.create_subscription(DiagnosticArray, 'diagnostics',
@@ -82,6 +89,7 @@ def main():
         time.sleep(0.05)
     time.sleep(1.0)  # matching on the node's side too
     sent, retries = 0, 0
+    print('publishing', flush=True)
     start = time.monotonic()
     while sent < args.samples and not stop.is_set():
         if args.mode == 'lockstep':
