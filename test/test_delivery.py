@@ -106,7 +106,7 @@ def runs(tmp_path, ros_domain_id):
 
 
 def _recorded(path: Path) -> dict:
-    """The recording's elevations, wrenches and loss marks, and its check."""
+    """Return the recording's elevations, wrenches and loss marks, and its check."""
     with open_bag(path) as bag:
         assert not bag.truncated, bag.truncation
 
@@ -170,7 +170,8 @@ def test_samples_lost_by_a_keep_last_publisher_are_counted(runs):
     lost = samples - len(stepped)
     assert lost > 0
     assert sum(recorded['lost']) == lost  # every loss marked in the recording ...
-    assert len(recorded['lost']) == sum(1 for a, b in zip(stepped, stepped[1:]) if b > a + 1)
+    assert len(recorded['lost']) == sum(
+        1 for a, b in zip(stepped[:-1], stepped[1:], strict=True) if b > a + 1)
     errors = [s for (s,) in heard['diagnostics'] if s['message'].startswith(
         'elevation samples lost')]
     assert sum(int(s['message'].split(':')[1].split()[0]) for s in errors) == lost  # ... and
