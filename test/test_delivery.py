@@ -291,3 +291,67 @@ def test_recover_refuses_what_is_not_mcap_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith('cylinder-hydro recover: error: ') and err.count('\n') == 1
     assert not (tmp_path / 'out.mcap').exists()
+
+
+# -- in this process: the gap bookkeeping ------------------------------------------------
+
+
+def test_sequence_gaps_count_what_never_arrived():
+    from cylinder_hydro.ros.sequence import Gap, SequenceGaps
+
+    gaps = SequenceGaps()
+    got = [gaps.arrived(s) for s in [1, 2, 3, 7, 8, 20, None, 21, 2, 3]]
+    assert got == [None, None, None, Gap(3, 4, 6, False), None, Gap(11, 9, 19, False), None,
+                   None, Gap(0, 21, 2, True), None]
+    assert (gaps.lost, gaps.gaps) == (14, 2)
+
+
+def _diagnostics_of(bag, topic):
+    return [m.message.status[0] for m in bag.messages([topic])]
+
+
+def test_lost_samples_are_diagnosed_marked_and_fail_the_check(context, tmp_path):
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import Float64
+
+    from cylinder_hydro.ros.wave_load_node import WaveLoadNode
+
+    sequences = [*range(1, 51), *range(56, 121), 130, *range(131, 141), *range(1, 11)]
+    names = {}
+    for namespace in ('/ship_a', '/ship_b'):
+        path = tmp_path / f'{namespace[1:]}.mcap'
+        node = WaveLoadNode(block_on_build=True, context=context, namespace=namespace,
+                            parameter_overrides=[
+                                Parameter(k, value=v) for k, v in
+                                {**NODE_PARAMETERS, 'record_path': str(path)}.items()])
+        for n, sequence in enumerate(sequences):
+            node._on_sample(Float64(data=elevation(n)),
+                            {'publication_sequence_number': sequence})
+        assert (node.gaps.lost, node.gaps.gaps) == (5 + 9, 2)
+        node.destroy_node()
+        with open_bag(path) as bag:
+            statuses = _diagnostics_of(bag, f'{namespace}/diagnostics')
+            lost = [m.message.data for m in bag.messages([f'{namespace}/wave_elevation/lost'])]
+            check = check_recording(bag)
+        names[namespace] = {(s.name, s.hardware_id) for s in statuses}
+        errors = [s for s in statuses if s.message.startswith('elevation samples lost')]
+        assert [s.message.split(';')[0] for s in errors] == [
+            'elevation samples lost: 5 (publication sequence numbers 51 to 55) never arrived,'
+            ' 5 in total',
+            'elevation samples lost: 9 (publication sequence numbers 121 to 129) never'
+            ' arrived, 14 in total',
+        ]
+        assert {ord(s.level) for s in errors} == {2}  # ERROR
+        [restart] = [s for s in statuses if 'sequence restarted' in s.message]
+        assert ord(restart.level) >= 1
+        assert lost == [5, 9]
+        assert check.lost_samples == 14 and check.gaps == 2
+        assert all(o.passes(TOLERANCE) for o in check.outputs.values())  # the numbers agree,
+        assert not check.passes(TOLERANCE)  # but the stream was not the one published
+        report = format_report(check, TOLERANCE)
+        assert 'FAIL: 14 elevation samples lost before the node (at 2 places in the ' \
+               'publication sequence)' in report
+    assert names == {
+        '/ship_a': {('/ship_a/wave_load_node: wave load estimator', '/ship_a/wave_load_node')},
+        '/ship_b': {('/ship_b/wave_load_node: wave load estimator', '/ship_b/wave_load_node')},
+    }

@@ -654,3 +654,74 @@ def test_sigkilled_writer_keeps_every_flushed_message(tmp_path, policy, target):
     assert bag.message_count == len(values)
     assert values == [float(i) for i in range(len(values))]
     assert times == [1_000_000 * i for i in range(len(values))]
+
+
+# --- atomic groups, recover -------------------------------------------------------------
+
+
+def test_atomic_block_reaches_the_file_whole(tmp_path):
+    with BagWriter(tmp_path / "a.mcap", flush_every=1, flush_interval_s=0.01) as writer:
+        writer.add_topic(FLOAT_TOPIC, Float64)
+        with writer.atomic():
+            for i in range(3):
+                writer.write(FLOAT_TOPIC, Float64(data=float(i)), T0 + i)
+                time.sleep(0.05)  # 5 flush intervals: the flusher waits for the block
+            assert writer.flushed_count == 0
+        assert writer.flushed_count == 3  # flush_every is due at the block's end
+
+
+def test_chunks_close_at_chunk_size_between_blocks(tmp_path):
+    path = tmp_path / "c.mcap"
+    # Float64 CDR is 16 bytes: a chunk closes after the block that reaches 40 bytes.
+    with BagWriter(path, flush_interval_s=None, chunk_size=40) as writer:
+        writer.add_topic(FLOAT_TOPIC, Float64)
+        for i in range(5):
+            with writer.atomic():
+                writer.write(FLOAT_TOPIC, Float64(data=float(2 * i)), T0 + 2 * i)
+                writer.write(FLOAT_TOPIC, Float64(data=float(2 * i + 1)), T0 + 2 * i + 1)
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    # Blocks of 32 bytes: every second one closes its chunk (64 bytes), the last at close.
+    assert [c.message_end_time - c.message_start_time + 1 for c in summary.chunk_indexes] == [
+        4, 4, 2]
+
+
+@pytest.mark.parametrize("target", ["out.mcap", "out_bag"])
+def test_recover_writes_every_complete_message_for_standard_readers(tmp_path, target):
+    from cylinder_hydro.recording.recover import recover_bag
+
+    full = tmp_path / "full_bag"
+    _write_sample_bag(full, flush_every=7, flush_interval_s=None)
+    with (full / "full_bag_0.mcap").open("rb") as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+        stream.seek(0)
+        data = stream.read()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: chunks[3].chunk_start_offset + 30])  # inside the fourth chunk
+    with open_bag(cut) as bag:
+        kept = bag.message_count
+        expected = _expected_messages()[:kept]
+    assert 0 < kept < len(_expected_messages())
+    result = recover_bag(cut, tmp_path / target)
+    assert result.messages == kept and result.truncation.startswith("cut.mcap: truncated")
+    assert result.target == (tmp_path / target if target.endswith(".mcap")
+                             else tmp_path / target / f"{target}_0.mcap")
+    with open_bag(tmp_path / target) as bag:
+        assert not bag.truncated
+        assert [(m.topic, m.log_time_ns, m.message) for m in bag.messages()] == expected
+        assert bag.parameters == PARAMETERS
+        channel = bag.channel(FLOAT_TOPIC)
+        assert "best_effort" in channel.metadata["offered_qos_profiles"]
+    with result.target.open("rb") as stream:
+        reader = make_reader(stream, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == kept == len(list(reader.iter_messages()))
+        assert summary.chunk_indexes
+    with AnyReader([tmp_path / target],
+                   default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        assert sum(c.msgcount for c in reader.connections) == kept
+        got = [(c.topic, t) for c, t, _ in reader.messages()]
+    assert got == [(topic, t) for topic, t, _ in expected]
+    if not target.endswith(".mcap"):
+        info = yaml.safe_load((tmp_path / target / "metadata.yaml").read_text())
+        assert info["rosbag2_bagfile_information"]["message_count"] == kept
