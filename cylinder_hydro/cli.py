@@ -289,6 +289,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="elevation samples, one BEM step each (100000)")
     p.add_argument("--reports", type=_int_range(1), default=20,
                    help="rows printed, evenly spaced (20); at most --steps")
+    p.add_argument("--record", default=None, metavar="PATH",
+                   help="step a recording wave_load_node instead, to this new *.mcap file"
+                        " or bag directory, and count the recording afterwards")
     p.set_defaults(run=_soak)
 
     p = sub.add_parser("replay", help="publish a recording's inputs (or a bag's topics)")

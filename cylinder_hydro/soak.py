@@ -7,6 +7,13 @@ from the stream as the node does, and prints at ``reports`` evenly spaced
 points the resident set size (MiB) and the mean and largest step time (ms) of
 the steps since the previous point. A leak shows as a growing RSS, a slowdown
 as a growing step time. Progress goes to stderr.
+
+With ``record`` (``--record PATH``), the samples go through a `WaveLoadNode` instead, in a
+private rclpy context and without an executor (its elevation callback called directly,
+each sample with the next publication sequence number), which publishes and records to
+PATH as in a run; the recording is then read back and every sample, wrench and drift
+message counted against what the node produced. Recording and counting need the ``ros``
+extra.
 """
 
 from __future__ import annotations
@@ -58,8 +65,90 @@ class Report:
     max_ms: float
 
 
-def run(steps: int = 100_000, reports: int = 20, rate: float = 20.0, progress=None):
-    """Step the estimator ``steps`` times; return the list of `Report`.
+@dataclass(frozen=True)
+class RecordingCount:
+    """What a soak's recording holds against what the node produced.
+
+    Attributes
+    ----------
+    path : str
+        The recording.
+    size_mib : float
+        Its size (MiB).
+    truncated : bool
+        Whether it lacks its summary (it must not: the node closed it).
+    counts : dict of str to (int, int)
+        Per topic (elevation, first-order and drift wrenches, loss marks): messages
+        recorded, messages produced.
+    """
+
+    path: str
+    size_mib: float
+    truncated: bool
+    counts: dict[str, tuple[int, int]]
+
+    @property
+    def complete(self) -> bool:
+        """Whether the file is closed and every message produced is in it."""
+        return not self.truncated and all(r == p for r, p in self.counts.values())
+
+
+class _NodeStepper:
+    """Steps a recording `WaveLoadNode` as `WaveLoadEstimator.step` is called in the soak."""
+
+    def __init__(self, config: EstimatorConfig, record: str):
+        import rclpy
+        from rclpy.parameter import Parameter
+        from std_msgs.msg import Float64
+
+        from .ros.wave_load_node import DECLARED, WaveLoadNode
+
+        self._float64 = Float64
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, args=[])
+        values = {**config.to_parameters(), "record_path": record}
+        self.node = WaveLoadNode(
+            block_on_build=True, context=self.context,
+            parameter_overrides=[Parameter(k, value=v) for k, v in values.items()
+                                 if k in DECLARED],
+        )
+        self.samples = self.drifts = 0
+
+    def step(self, eta: float, current: float):
+        if self.samples == 0:
+            self.node._on_current(self._float64(data=current))
+        self.samples += 1
+        self.node._on_sample(self._float64(data=eta),
+                             {"publication_sequence_number": self.samples})
+        out = self.node.last_output
+        self.drifts += out.drift is not None
+        return out
+
+    def close(self) -> None:
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def count_recording(path: str, samples: int, drifts: int) -> RecordingCount:
+    """Count a soak recording's messages against those produced; see `RecordingCount`."""
+    import os
+
+    from .recording import open_bag
+
+    produced = {"/wave_elevation": samples, "/wave_force/first_order": samples,
+                "/wave_force/drift": drifts, "/wave_elevation/lost": 0}
+    with open_bag(path) as bag:
+        recorded = {c.topic: c.message_count for c in bag.channels}
+        truncated = bag.truncated
+    counts = {topic: (recorded.get(topic, 0), n) for topic, n in produced.items()}
+    return RecordingCount(path, os.path.getsize(path) / 2**20, truncated, counts)
+
+
+def run(steps: int = 100_000, reports: int = 20, rate: float = 20.0, progress=None,
+        record: str | None = None):
+    """Step the estimator (or, recording, the node) ``steps`` times; return the reports.
 
     Parameters
     ----------
@@ -71,6 +160,13 @@ def run(steps: int = 100_000, reports: int = 20, rate: float = 20.0, progress=No
         Samples per second (Hz): the time step is 1 / rate.
     progress : callable, optional
         Called with each `Report` as it is made.
+    record : str, optional
+        Record through a `WaveLoadNode` to this ``.mcap`` file or bag directory.
+
+    Returns
+    -------
+    (list of Report, RecordingCount or None)
+        The reports; the recording's count when recording.
 
     Raises
     ------
@@ -84,7 +180,9 @@ def run(steps: int = 100_000, reports: int = 20, rate: float = 20.0, progress=No
     config = EstimatorConfig(time_step=dt, identification_window=6.0, drift_window=10.0)
     ends = np.linspace(0, steps, reports + 1).round().astype(int)[1:]
     out, durations, k = [], [], 0
-    with WaveLoadEstimator(config, block_on_build=True) as est:
+    est = (WaveLoadEstimator(config, block_on_build=True) if record is None
+           else _NodeStepper(config, record))
+    try:
         for n in range(steps):
             eta = elevation(comps, n * dt, CURRENT)
             start = time.perf_counter()
@@ -100,7 +198,11 @@ def run(steps: int = 100_000, reports: int = 20, rate: float = 20.0, progress=No
                 if progress is not None:
                     progress(out[-1])
                 k += 1
-    return out
+    finally:
+        est.close()
+    if record is None:
+        return out, None
+    return out, count_recording(record, est.samples, est.drifts)
 
 
 def main(args) -> int:
@@ -117,7 +219,7 @@ def main(args) -> int:
               f"{r.max_ms:>9.3f}", flush=True)
 
     print(f"{'step':>9} {'sim time s':>11} {'RSS MiB':>9} {'mean ms':>9} {'max ms':>9}")
-    rows = run(total, args.reports, progress=progress)
+    rows, recording = run(total, args.reports, progress=progress, record=args.record)
     # Past the first report (identification, model build, warm-up): growth should be nil.
     settled = rows[1:] if len(rows) > 2 else rows
     rss = [r.rss for r in settled]
@@ -127,6 +229,12 @@ def main(args) -> int:
           f"(spread {min(means):.3f}-{max(means):.3f}); wall "
           f"{time.perf_counter() - wall0:.0f} s; real-time factor "
           f"{rows[-1].sim_time / max(time.perf_counter() - wall0, 1e-9):.1f}")
+    if recording is not None:
+        counted = ", ".join(f"{name} {got}/{made}" for name, (got, made)
+                            in recording.counts.items())
+        print(f"recording {recording.path}: {recording.size_mib:.1f} MiB, "
+              f"{'closed' if not recording.truncated else 'TRUNCATED'}; recorded/produced: "
+              f"{counted}; {'nothing lost' if recording.complete else 'MESSAGES MISSING'}")
     if not all(math.isfinite(v) for v in rss + means):
         return 1
-    return 0
+    return 0 if recording is None or recording.complete else 1

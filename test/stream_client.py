@@ -22,6 +22,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64
@@ -104,7 +105,7 @@ def main():
                 time.sleep(pause)
         try:
             pub.publish(Float64(data=elevation(sent)))
-        except rclpy.exceptions.RCLError:
+        except _rclpy.RCLError:
             # A keep-all writer whose reader is full waits 100 ms (Fast DDS's
             # max_blocking_time), then refuses the sample: send it again.
             retries += 1
