@@ -419,3 +419,16 @@ def test_damaged_or_cut_files_give_one_line_and_status_2(tmp_path, ros_domain_id
     expected = {'chunk bytes flipped': 'damaged', 'cut short': 'truncated after',
                 'garbage': 'not a readable MCAP file'}[damage]
     assert expected in lines[0]
+
+
+def test_replay_publishes_with_the_recorded_history():
+    import yaml
+    from rclpy.qos import HistoryPolicy
+
+    from cylinder_hydro.recording import qos_profiles_yaml
+    from cylinder_hydro.recording.replay import qos_from_metadata
+
+    keep_all = qos_from_metadata(yaml.safe_dump(qos_profiles_yaml([ELEVATION_QOS])))
+    assert keep_all.history == HistoryPolicy.KEEP_ALL
+    keep_last = qos_from_metadata(yaml.safe_dump(qos_profiles_yaml([OUTPUT_QOS])))
+    assert (keep_last.history, keep_last.depth) == (HistoryPolicy.KEEP_LAST, 1000)

@@ -11,8 +11,8 @@ What is published:
 
 Service-event channels and channels whose type has no importable message class are
 skipped, each with its `ChannelInfo.skip_reason`. Messages are sent as recorded, as raw
-CDR bytes (no re-serialisation), with the QoS recorded for the channel (reliability and
-durability; history keep-last, depth at least 10).
+CDR bytes (no re-serialisation), with the QoS recorded for the channel (reliability,
+durability, keep-all history; or keep-last, depth at least 10).
 
 Timing. With ``rate`` the messages keep their recorded log-time spacing divided by
 ``rate``. With ``as_fast_as_consumed``, each elevation sample waits for the node's
@@ -31,8 +31,8 @@ that explicit, but across processes on Jazzy's Fast DDS it waits for the writer'
 heartbeat, seconds, and can overrun its timeout.) The estimator's outputs depend on
 the samples only (``build_delay``), so the node gives the recorded outputs at any rate
 it can follow; when it falls behind (waiting for a model), a replay at a rate waits
-while `MAX_AHEAD` samples are unanswered, rather than overflow the node's elevation
-queue (depth 100). A node that answers no more (or publishes no wrench for a sample,
+while `MAX_AHEAD` samples are unanswered, rather than fill the node's elevation
+queue. A node that answers no more (or publishes no wrench for a sample,
 which it does only on an estimator failure) ends the replay with `ReplayError`.
 
 All messages to be sent are read before the first is published, so a damaged bag
@@ -67,9 +67,9 @@ FIRST_ORDER = "wave_force/first_order"
 
 _MIN_DEPTH = 10
 MAX_AHEAD = 50
-"""Elevation samples a replay at a rate may have sent beyond the node's answers: half the
-node's queue (depth 100), so that a node waiting (e.g. for a model) delays the replay
-instead of losing samples."""
+"""Elevation samples a replay at a rate may have sent beyond the node's answers, well
+within any keep-last depth of 100, so that a node waiting (e.g. for a model) delays the
+replay instead of losing samples."""
 _SETTLE_S = 0.25  # after matching: the other side's matching completes too
 
 
@@ -130,9 +130,9 @@ def qos_from_metadata(offered: str | None) -> QoSProfile:
     Returns
     -------
     rclpy.qos.QoSProfile
-        Keep-last history of the recorded depth (at least 10), the first profile's
-        reliability and durability; reliable and volatile where the recording has none,
-        or "system_default" / "unknown".
+        The first profile's history (keep-all, or keep-last of the recorded depth, at
+        least 10), reliability and durability; keep-last, reliable and volatile where the
+        recording has none, or "system_default" / "unknown".
     """
     profile: dict[str, Any] = {}
     try:
@@ -153,8 +153,9 @@ def qos_from_metadata(offered: str | None) -> QoSProfile:
     )
     depth = profile.get("depth")
     depth = depth if isinstance(depth, int) and not isinstance(depth, bool) else 0
+    keep_all = profile.get("history") in ("keep_all", 2)  # metadata v9 name, rmw enum value
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
+        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
         depth=max(depth, _MIN_DEPTH),
         reliability=reliability,
         durability=durability,
