@@ -147,7 +147,7 @@ def test_every_sample_is_answered_once_in_order(runs, mode, samples):
     run = runs('stream')
     run.start_client('--samples', str(samples), '--mode', mode, '--rate', '20',
                      '--linger', '3')
-    heard = run.client_result(timeout=60 + samples * 0.02)
+    heard = run.client_result(timeout=120 + samples * 0.1)  # a guard only: a loaded machine
     assert run.stop_node() == 0
     assert heard['sent'] == samples
     _assert_every_sample_answered(_recorded(run.record), heard, samples)

@@ -23,7 +23,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _POLL_S = 0.1
 
 
-class UsageError(Exception):
+class UsageError(ValueError):
     """A start-up error in what the user asked for (e.g. a record path): exit status 2."""
 
 

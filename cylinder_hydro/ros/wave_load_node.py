@@ -17,8 +17,10 @@ Topics (names relative to the node's namespace):
   second-order force is available (:mod:`cylinder_hydro.drift`);
 - publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray): one status with the step
   latency, current, tau, identified wave and warnings, once a second of samples and at
-  every step with a warning; level ERROR when an input was replaced, clamped or refused,
-  WARN for the other warnings (docs/robustness.md lists the cases);
+  every step with a warning; level ERROR when an input was replaced, clamped or refused
+  or samples were lost, WARN for the other warnings (docs/robustness.md lists the cases);
+  status name ``<fully qualified node name>: wave load estimator``, hardware_id the fully
+  qualified node name;
 - with ``body: free``, ``motion/pose`` (geometry_msgs/PoseStamped, m): the body's sway
   (pose.position.x) and heave (pose.position.z) from its rest position, orientation
   identity (no roll), and ``motion/twist`` (geometry_msgs/TwistStamped, m/s): their
@@ -27,11 +29,12 @@ Topics (names relative to the node's namespace):
 
 Messages are stamped with the node's clock, so ``use_sim_time`` is honoured. With
 ``record_path`` set, every input and output message and the parameters are written to an
-MCAP file (rosbag2 layout, :class:`cylinder_hydro.recording.BagWriter`), closed at
-shutdown. Estimator parameters changed at run time are validated together (e.g. draft
-below 2 radius) and rebuild the estimator, which then starts again from rest; invalid
-ones are refused with the reason, at start-up too (the node then exits with status 1).
-Bad samples never stop the node and never reach a wrench (docs/robustness.md).
+MCAP file (rosbag2 layout, :class:`cylinder_hydro.recording.BagWriter`), each sample's
+input and outputs together, closed at a stop by SIGINT or SIGTERM (`spin.run`); a record
+path that cannot be written is one line and exit status 2. Estimator parameters changed
+at run time are validated together (e.g. draft below 2 radius) and rebuild the estimator,
+which then starts again from rest; invalid ones are refused with the reason, at start-up
+too (the node then exits with status 1). Bad samples never stop the node and never reach a wrench (docs/robustness.md).
 """
 
 from __future__ import annotations
