@@ -34,7 +34,8 @@ input and outputs together, closed at a stop by SIGINT or SIGTERM (`spin.run`); 
 path that cannot be written is one line and exit status 2. Estimator parameters changed
 at run time are validated together (e.g. draft below 2 radius) and rebuild the estimator,
 which then starts again from rest; invalid ones are refused with the reason, at start-up
-too (the node then exits with status 1). Bad samples never stop the node and never reach a wrench (docs/robustness.md).
+too (the node then exits with status 1). Bad samples never stop the node and never reach
+a wrench (docs/robustness.md).
 """
 
 from __future__ import annotations
