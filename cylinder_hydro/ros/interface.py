@@ -2,7 +2,7 @@
 
 - ``wave_elevation`` (`ELEVATION_QOS`): reliable, keep-all. Each sample is a BEM step, so
   the subscription keeps every sample that has not been stepped yet, up to Fast DDS's
-  default resource limit of 5,000 samples (about 0.3 MB of Float64 messages); beyond it,
+  default resource limit of 5,000 samples (so memory stays bounded); beyond it,
   the reader stops acknowledging and a keep-all publisher waits (its ``publish`` blocks)
   until the node has caught up. A keep-last publisher instead overwrites its oldest
   unacknowledged samples, which the node then counts as lost (publication sequence
