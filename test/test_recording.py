@@ -725,3 +725,22 @@ def test_recover_writes_every_complete_message_for_standard_readers(tmp_path, ta
     if not target.endswith(".mcap"):
         info = yaml.safe_load((tmp_path / target / "metadata.yaml").read_text())
         assert info["rosbag2_bagfile_information"]["message_count"] == kept
+
+
+def test_recover_command_reports_what_it_wrote(tmp_path, capsys):
+    from cylinder_hydro.cli import main
+
+    full = tmp_path / "full.mcap"
+    chunks = _chunked_file(full)
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(full.read_bytes()[: chunks[2][0] + chunks[2][1] + 3])  # 3 whole chunks
+    assert main(["recover", str(cut), str(tmp_path / "whole.mcap")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"15 messages on 1 topics from {cut}, cut (cut.mcap: truncated")
+    with open_bag(tmp_path / "whole.mcap") as bag:
+        assert [m.message.data for m in bag.messages()] == [float(i) for i in range(15)]
+    # An existing target is refused in one line, and left as it is.
+    assert main(["recover", str(cut), str(full)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"cylinder-hydro recover: error: {full}: File exists\n"
+    assert len(full.read_bytes()) > chunks[-1][0]
