@@ -14,6 +14,7 @@ run's traffic on the same domain.
 import json
 import os
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -355,3 +356,19 @@ def test_lost_samples_are_diagnosed_marked_and_fail_the_check(context, tmp_path)
         '/ship_a': {('/ship_a/wave_load_node: wave load estimator', '/ship_a/wave_load_node')},
         '/ship_b': {('/ship_b/wave_load_node: wave load estimator', '/ship_b/wave_load_node')},
     }
+
+
+def test_soak_through_the_recording_node_counts_every_message(ros_domain_id, tmp_path, capsys):
+    from cylinder_hydro.cli import main
+
+    assert main(['soak', '--steps', '400', '--reports', '2',
+                 '--record', str(tmp_path / 'soak.mcap')]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    counted = re.search(r'/wave_elevation (\d+)/(\d+), /wave_force/first_order (\d+)/(\d+), '
+                        r'/wave_force/drift (\d+)/(\d+), /wave_elevation/lost (\d+)/(\d+); '
+                        r'nothing lost$', last)
+    assert counted, last
+    elevations, first, drift, lost = (tuple(map(int, counted.groups()[k:k + 2]))
+                                      for k in range(0, 8, 2))
+    assert elevations == first == (400, 400) and lost == (0, 0)
+    assert drift[0] == drift[1] > 0
