@@ -296,7 +296,10 @@ class BagWriter:
                      metadata: dict[str, str]) -> None:
         if not topic.startswith("/"):
             raise ValueError(f"topic must be fully qualified (start with '/'), got {topic!r}")
-        profiles = yaml.safe_load(metadata.get("offered_qos_profiles") or "[]") or []
+        try:  # for metadata.yaml; a recorded text that is not YAML stays in the channel only
+            profiles = yaml.safe_load(metadata.get("offered_qos_profiles") or "[]") or []
+        except yaml.YAMLError:
+            profiles = []
         with self._lock:
             self._check_open()
             if topic in self._topics:
