@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 
 import numpy as np
@@ -23,6 +24,7 @@ from .sweep import run_all
 from .waves import FS_CONDITIONS
 
 DEMO_KINDS = ("regular", "bichromatic", "jonswap")
+DEMO_OUT = "out/demo"  # the demo's output folder without --out; git ignores out/
 
 
 class _Parser(argparse.ArgumentParser):
@@ -41,6 +43,25 @@ def _floats(text: str) -> list[float]:
     if not all(np.isfinite(values)):
         raise argparse.ArgumentTypeError(f"values must be finite, got {text!r}")
     return values
+
+
+_LIST_OPTIONS = ("--fn", "--omega", "--current-schedule")
+_NEGATIVE_LIST = re.compile(r"-\.?\d[^,]*(,[^,]+)*")
+
+
+def _join_negative_lists(argv: list[str]) -> list[str]:
+    """Return argv with ``--fn -0.035,0`` as ``--fn=-0.035,0``.
+
+    argparse takes an argument that starts with '-' for an option unless it is one
+    negative number, so a list of numbers whose first is negative would be refused.
+    """
+    out: list[str] = []
+    for arg in argv:
+        if out and out[-1] in _LIST_OPTIONS and _NEGATIVE_LIST.fullmatch(arg):
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out
 
 
 def _positive(kind):
@@ -253,16 +274,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_figures)
 
     p = sub.add_parser("demo", help="wave_source and wave_load_node in one process, to MCAP")
-    p.add_argument("--out", required=True, help="output directory (MCAP and PNG)")
-    p.add_argument("--duration", type=_positive(float), default=20.0,
-                   help="simulated time in s (20), run as fast as possible")
+    p.add_argument("--out", default=DEMO_OUT,
+                   help=f"output directory (MCAP and PNG) ({DEMO_OUT})")
+    p.add_argument("--duration", type=_positive(float), default=30.0,
+                   help="simulated time in s (30), run as fast as possible")
     p.add_argument("--rate", type=_positive(float), default=20.0,
                    help="samples per second = 1 / time step (20)")
-    p.add_argument("--kind", choices=DEMO_KINDS, default="regular", help="wave signal")
-    p.add_argument("--amplitude", type=_positive(float), default=0.1, help="m (0.1)")
+    p.add_argument("--kind", choices=DEMO_KINDS, default="jonswap", help="wave signal (jonswap)")
+    p.add_argument("--hs", type=_positive(float), default=0.2,
+                   help="jonswap: significant wave height in m (0.2)")
+    p.add_argument("--tp", type=_positive(float), default=2.5,
+                   help="jonswap: peak period in s (2.5)")
+    p.add_argument("--components", type=_int_range(1, 50), default=8,
+                   help="jonswap: wave components (8)")
+    p.add_argument("--amplitude", type=_positive(float), default=0.1,
+                   help="regular, bichromatic: m (0.1)")
     p.add_argument("--frequency", type=_positive(float), default=3.0,
-                   help="intrinsic wave frequency in rad/s (3)")
-    p.add_argument("--current", type=float, default=0.2, help="current in m/s (0.2)")
+                   help="regular, bichromatic: intrinsic wave frequency in rad/s (3)")
+    p.add_argument("--current-schedule", type=_floats, default=[0.0, 0.0, 16.0, 0.25],
+                   help="current t0,U0,t1,U1,... in s and m/s, piecewise constant"
+                        " (0,0,16,0.25)")
     p.add_argument("--drift-window", type=_positive(float), default=5.0,
                    help="averaging window of the drift in s (5)")
     p.add_argument("--domain-id", type=_int_range(0, 232), default=None,
@@ -290,8 +321,11 @@ def build_parser() -> argparse.ArgumentParser:
     speed.add_argument("--rate", type=_positive(float), default=1.0,
                        help="speed-up of the recorded timing (1)")
     speed.add_argument("--as-fast-as-consumed", action="store_true",
-                       help="send each elevation sample once the node's wrench for the last"
+                       help="send each elevation sample once the node's answer to the last"
                             " is heard")
+    p.add_argument("--clock", action="store_true",
+                   help="publish the log times on /clock before each message, for nodes"
+                        " with use_sim_time")
     p.add_argument("--topic", action="append", default=None,
                    help="replay this topic (repeatable; default: a node recording's inputs,"
                         " or every replayable topic)")
@@ -318,7 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else argv))
     try:
         return args.run(args)
     except UnsettledRunError as exc:

@@ -284,9 +284,19 @@ def solve_case(case: Case, model: TimeDomainModel | None = None) -> Coefficients
         response = Fh / (-1j)
         A[:, j] = response.real / w**2
         B[:, j] = -response.imag / w
+    return Coefficients(case, A, B, exciting_force(case, model))
+
+
+def exciting_force(case: Case, model: TimeDomainModel | None = None) -> np.ndarray:
+    """Return the exciting force [sway, heave] (N/m per m of wave amplitude), complex.
+
+    The diffraction run alone, fitted as in `solve_case`: F(t) = Re[F exp(i w t)] for the
+    incident elevation cos(w t) at x = 0, w the encounter frequency.
+    """
+    model = model or TimeDomainModel(case.model_spec())
     wave = case.incident_wave(1.0)
     with np.errstate(all="ignore"):
         t, F = diffraction_run(model, case, wave)
     win = _fit_window(case, len(t))
-    _, Fexc = settled_fit(t[win], F[win], w, "diffraction")
-    return Coefficients(case, A, B, Fexc)
+    _, Fexc = settled_fit(t[win], F[win], case.omega_e, "diffraction")
+    return Fexc

@@ -1,16 +1,30 @@
 """The demonstration run: wave_source and wave_load_node in one process, recorded.
 
-A short simulated run as fast as the nodes go; it records to MCAP, prints a
-summary table and writes a PNG of the forces.  rclpy is imported only here,
-so the rest of the command line works without ROS.
+What the product is for, in one short run as fast as the nodes go: an irregular (JONSWAP)
+sea on the restrained cylinder, and a current that changes during the run. The load node
+runs on simulated time: before each sample the demo publishes /clock with the sample's
+time t_n = n / rate, as ``ros2 bag play --clock`` would, so that every output is stamped,
+and recorded, at the time of its sample. The run is recorded to MCAP; the demo reads the
+recording back and prints a summary table and writes a PNG of the node's forces beside
+the linear answer they should match: the sum over the source's wave components of the
+exciting force per unit amplitude (`cylinder_hydro.coefficients.exciting_force`, offline,
+at each component's frequency and the current of the time) times its elevation. That
+answer holds in each current once the waves of the change have passed; right after a
+change it does not exist (the flow is not periodic), and the table compares the settled
+part of each current only. rclpy is imported only here, so the rest of the command line
+works without ROS.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
+
+_SETTLE_S = 8.0  # s after a current change left out of the comparison: a new model
+# (build, ramp, blend) and a new identification window
 
 
 def _nodes(args, bag_path):
@@ -30,17 +44,19 @@ def _nodes(args, bag_path):
         Parameter("frequency", value=args.frequency),
         Parameter("amplitude2", value=0.6 * args.amplitude),
         Parameter("frequency2", value=1.25 * args.frequency),
-        Parameter("hs", value=4.0 * args.amplitude),
-        Parameter("tp", value=2 * np.pi / args.frequency),
+        Parameter("hs", value=args.hs),
+        Parameter("tp", value=args.tp),
+        Parameter("n_components", value=args.components),
         Parameter("rate", value=args.rate),
-        Parameter("current", value=args.current),
+        Parameter("current_schedule", value=[float(v) for v in args.current_schedule]),
     ])
     irregular = args.kind != "regular"
     load = WaveLoadNode(block_on_build=True, context=context, parameter_overrides=[
+        Parameter("use_sim_time", value=True),
         Parameter("time_step", value=1.0 / args.rate),
         Parameter("record_path", value=str(bag_path)),
         Parameter("drift_window", value=args.drift_window),
-        Parameter("identification_window", value=10.0 if irregular else 6.0),
+        Parameter("identification_window", value=8.0 if irregular else 6.0),
         Parameter("max_components", value=6 if irregular else 1),
     ])
     executor = SingleThreadedExecutor(context=context)
@@ -49,33 +65,56 @@ def _nodes(args, bag_path):
     return context, source, load, executor
 
 
+def _spin_until(executor, condition, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"{what} within {timeout} s")
+        executor.spin_once(timeout_sec=0.02)
+
+
 def _run(args, bag_path):
     """Run the nodes for the demo's samples; return (load node's latencies (s), wall s)."""
     import rclpy
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from threadpoolctl import threadpool_limits
+
+    from .ros.interface import CLOCK_QOS
 
     context, source, load, executor = _nodes(args, bag_path)
+    clock = source.create_publisher(Clock, "/clock", CLOCK_QOS)
+    # BLAS on one thread, as wave_load_node's main() runs it (docs/benchmarks.md).
+    limits = threadpool_limits(limits=1, user_api="blas")
     try:
-        deadline = time.monotonic() + 30.0
-        while (load.count_publishers("wave_elevation") < 1
-               or source.count_subscribers("wave_elevation") < 1):
-            if time.monotonic() > deadline:
-                raise RuntimeError("wave_source and wave_load_node did not connect in 30 s")
-            executor.spin_once(timeout_sec=0.05)
+        _spin_until(executor, lambda: load.count_publishers("wave_elevation") >= 1
+                    and source.count_subscribers("wave_elevation") >= 1
+                    and clock.get_subscription_count() >= 1, 30.0,
+                    "wave_source and wave_load_node did not connect")
         n_samples = round(args.duration * args.rate)
+        step_ns = round(1e9 / args.rate)
         start = time.perf_counter()
         for n in range(n_samples):
+            t_ns = n * step_ns
+            msg = Clock(clock=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9))
+
+            def has_time(msg=msg, t_ns=t_ns):
+                if load.get_clock().now().nanoseconds == t_ns:
+                    return True
+                clock.publish(msg)
+                return False
+
+            _spin_until(executor, has_time, 10.0, f"the load node did not take t = {t_ns} ns")
             source.publish_next()
-            deadline = time.monotonic() + 10.0
-            while load.samples < n + 1:
-                if time.monotonic() > deadline:
-                    raise RuntimeError(f"sample {n} was not processed within 10 s")
-                executor.spin_once(timeout_sec=0.1)
+            _spin_until(executor, lambda n=n: load.samples >= n + 1, 10.0,
+                        f"sample {n} was not processed")
         wall = time.perf_counter() - start
         end = time.monotonic() + 0.3  # the last outputs reach the recording node's peers
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
         latencies = np.array(load.latencies)
     finally:
+        limits.unregister()
         executor.shutdown()
         load.destroy_node()  # closes the recording
         source.destroy_node()
@@ -83,48 +122,149 @@ def _run(args, bag_path):
     return latencies, wall
 
 
-def _series(bag_path, dt):
-    """Read back eta (m), F1 (N) and (t, drift (N)) from the demo's recording.
+@dataclass(frozen=True)
+class Series:
+    """The demo's recording, on its sample-time axis (s).
 
-    The drift of a step carries the stamp of that step's first-order wrench, which gives
-    its sample time (s).
+    Attributes
+    ----------
+    t_eta, eta : np.ndarray
+        Elevation sample times (s, the log times) and values (m).
+    t_current, current : np.ndarray
+        Current message times (s) and speeds (m/s).
+    t_first, first : np.ndarray
+        First-order wrench stamps (s) and [Fx, Fz] (N), from the first ready sample on.
+    t_drift, drift : np.ndarray
+        Drift wrench stamps (s) and [Fx, Fz] (N).
+    clock : np.ndarray
+        Recorded /clock times (s).
     """
+
+    t_eta: np.ndarray
+    eta: np.ndarray
+    t_current: np.ndarray
+    current: np.ndarray
+    t_first: np.ndarray
+    first: np.ndarray
+    t_drift: np.ndarray
+    drift: np.ndarray
+    clock: np.ndarray
+
+
+def read_series(bag_path) -> Series:
+    """Read the demo's recording back (times in s)."""
     from .recording import open_bag
 
     def stamp(m):
-        return (m.header.stamp.sec, m.header.stamp.nanosec)
+        return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+    def forces(messages):
+        return np.array([[m.wrench.force.x, m.wrench.force.z] for m in messages]).reshape(-1, 2)
 
     with open_bag(bag_path) as bag:
-        eta = np.array([m.message.data for m in bag.messages(["/wave_elevation"])])
+        eta = list(bag.messages(["/wave_elevation"]))
+        current = list(bag.messages(["/current_speed"]))
         first = [m.message for m in bag.messages(["/wave_force/first_order"])]
         drift = [m.message for m in bag.messages(["/wave_force/drift"])]
-    index = {stamp(m): n for n, m in enumerate(first)}
-    force = np.array([[m.wrench.force.x, m.wrench.force.z] for m in first]).reshape(-1, 2)
-    mean = np.array([[m.wrench.force.x, m.wrench.force.z] for m in drift]).reshape(-1, 2)
-    t_drift = np.array([dt * index.get(stamp(m), np.nan) for m in drift])
-    return eta, force, t_drift, mean
+        clock = [m.message.clock for m in bag.messages(["/clock"])]
+    return Series(
+        t_eta=np.array([1e-9 * m.log_time_ns for m in eta]),
+        eta=np.array([m.message.data for m in eta]),
+        t_current=np.array([1e-9 * m.log_time_ns for m in current]),
+        current=np.array([m.message.data for m in current]),
+        t_first=np.array([stamp(m) for m in first]),
+        first=forces(first),
+        t_drift=np.array([stamp(m) for m in drift]),
+        drift=forces(drift),
+        clock=np.array([c.sec + 1e-9 * c.nanosec for c in clock]),
+    )
 
 
-def _figure(path, t, eta, force, t_drift, drift):
+def linear_answer(components, schedule, t, length: float = 1.0, **physics):
+    """Return the linear force [Fx, Fz] (N) of a restrained cylinder at times t (s).
+
+    Sum over the components of Re[X(w0, U) a exp(i (w t + p))], X the offline exciting
+    force (N/m per m) at the component's intrinsic frequency w0 and the current U of
+    each segment of ``schedule``, w its encounter frequency there; also the elevation
+    (m) this sum stands for, to compare with the recorded one.
+
+    Parameters
+    ----------
+    components : list of WaveComponent
+        The source's waves.
+    schedule : CurrentSchedule
+        The source's current.
+    t : np.ndarray
+        Sample times (s).
+    length : float
+        Cylinder length (m).
+    **physics
+        radius (m), g (m/s^2), rho (kg/m^3), as the load node's.
+
+    Returns
+    -------
+    (np.ndarray of shape (n, 2), np.ndarray of shape (n,))
+        The force (N) and the elevation (m).
+    """
+    from .coefficients import Case, exciting_force
+    from .sweep import run_all
+    from .wave_signals import encounter_frequency
+
+    radius, g = physics.get("radius", 1.0), physics.get("g", 9.81)
+    speeds = sorted({u for _, u in schedule.segments})
+    cases = [Case.nondimensional(c.w0 * np.sqrt(radius / g), u / np.sqrt(g * radius),
+                                 radius=radius, g=g, rho=physics.get("rho", 1025.0))
+             for u in speeds for c in components]
+    X = np.array(run_all(exciting_force, cases, jobs=0, progress=False))
+    X = X.reshape(len(speeds), len(components), 2)
+    u_t = np.asarray(schedule.speed(t), float)
+    force, eta = np.zeros((len(t), 2)), np.zeros(len(t))
+    for i, u in enumerate(speeds):
+        on = u_t == u
+        w = np.atleast_1d(encounter_frequency([c.w0 for c in components], u, g))
+        for j, c in enumerate(components):
+            e = c.amplitude * np.exp(1j * (w[j] * t[on] + c.phase))
+            eta[on] += e.real
+            force[on] += (X[i, j][None, :] * e[:, None]).real * length
+    return force, eta
+
+
+def _figure(path, s: Series, t_lin, linear, changes, title):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax0, ax1) = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
-    ax0.plot(t, eta, color="k")
-    ax0.set_ylabel("elevation (m)")
-    ax1.plot(t, force[:, 0], label="Fx first order")
-    ax1.plot(t, force[:, 1], label="Fz first order")
-    if len(drift):
-        ax1.plot(t_drift, drift[:, 0], "--", label="Fx drift (mean)")
-        ax1.plot(t_drift, drift[:, 1], "--", label="Fz drift (mean)")
-    ax1.set_xlabel("t (s), sample time")
-    ax1.set_ylabel("force (N)")
-    ax1.legend(loc="lower left", fontsize=8)
-    fig.suptitle("cylinder-hydro demo: wave_source -> wave_load_node")
+    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(9, 8.5),
+                             gridspec_kw={"height_ratios": [1, 1.3, 1.3, 0.9]})
+    ax = axes[0]
+    ax.plot(s.t_eta, s.eta, color="k", lw=0.8)
+    ax.set_ylabel("elevation (m)")
+    twin = ax.twinx()
+    twin.step(s.t_current, s.current, where="post", color="C2")
+    twin.set_ylabel("current (m/s)", color="C2")
+    for k, (ax, name) in enumerate(zip(axes[1:3], ("Fx (sway)", "Fz (heave)"), strict=True)):
+        ax.plot(t_lin, linear[:, k], color="0.6", lw=2.2, label="linear answer (offline)")
+        ax.plot(s.t_first, s.first[:, k], color=f"C{k}", lw=0.9, label="wave_load_node")
+        ax.set_ylabel(f"{name} (N)")
+        ax.legend(loc="lower left", fontsize=8, ncol=2)
+    ax = axes[3]
+    if len(s.drift):
+        ax.plot(s.t_drift, s.drift[:, 0], label="Fx drift")
+        ax.plot(s.t_drift, s.drift[:, 1], label="Fz drift")
+        ax.legend(loc="lower left", fontsize=8, ncol=2)
+    ax.set_ylabel("drift (N)")
+    ax.set_xlabel("t (s), sample time (the stamps)")
+    for ax in axes:
+        for t_change in changes:
+            ax.axvline(t_change, color="C2", ls=":", lw=1)
+    if len(s.t_first):
+        axes[1].axvline(s.t_first[0], color="k", ls="--", lw=0.8)
+        axes[1].annotate(" first wrench", (s.t_first[0], axes[1].get_ylim()[1]),
+                         va="top", fontsize=8)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
@@ -137,6 +277,10 @@ def _free_path(directory, stem, suffix):
     return path
 
 
+def _rms(x):
+    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
+
+
 def main(args) -> int:
     """Run the demo with the parsed ``cylinder-hydro demo`` arguments; return the exit status."""
     try:
@@ -147,33 +291,70 @@ def main(args) -> int:
         return 2
     from pathlib import Path
 
+    from .ros.wave_source import make_signal
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    print(f"cylinder-hydro demo: writing to {out.resolve()}", flush=True)
     bag_path = _free_path(out, "demo", ".mcap")
+    schedule_values = [float(v) for v in args.current_schedule]
     latencies, wall = _run(args, bag_path)
     dt = 1.0 / args.rate
-    eta, force, t_drift, drift = _series(bag_path, dt)
-    t = dt * np.arange(len(force))
+    s = read_series(bag_path)
+    start_ref = time.perf_counter()
+    components, schedule = make_signal({
+        "kind": args.kind, "amplitude": args.amplitude, "frequency": args.frequency,
+        "phase": 0.0, "amplitude2": 0.6 * args.amplitude, "frequency2": 1.25 * args.frequency,
+        "phase2": 0.0, "hs": args.hs, "tp": args.tp, "gamma": 3.3,
+        "n_components": args.components, "seed": 0, "current": 0.0,
+        "current_schedule": schedule_values,
+    })
+    t_source = np.arange(len(s.eta)) * dt  # t_n as the source computes it
+    linear, eta_lin = linear_answer(components, schedule, t_source)
+    wall_ref = time.perf_counter() - start_ref
+    changes = [t0 for t0, _ in schedule.segments[1:]]
     png = _free_path(out, "demo_forces", ".png")
-    _figure(png, t, eta[: len(t)], force, t_drift, drift)
-    tail = force[t >= t[-1] - min(5.0, 0.25 * args.duration)] if len(force) else force
-    amplitude = 0.5 * (tail.max(axis=0) - tail.min(axis=0)) if len(tail) else [np.nan] * 2
+    title = (f"cylinder-hydro demo: {args.kind} sea"
+             + (f" (Hs {args.hs} m, Tp {args.tp} s, {args.components} components)"
+                if args.kind == "jonswap" else "")
+             + ", current " + " -> ".join(f"{u:g}" for _, u in schedule.segments) + " m/s")
+    _figure(png, s, s.t_eta, linear, changes, title)
+
+    gaps = np.diff(s.t_eta)
     rows = [
-        ("samples", f"{len(force)}"),
-        ("simulated time (s)", f"{len(force) * dt:.2f}"),
-        ("wall time (s)", f"{wall:.2f}"),
-        ("real-time factor", f"{len(force) * dt / wall:.1f}"),
-        ("Fx amplitude, last 5 s (N)", f"{amplitude[0]:.4g}"),
-        ("Fz amplitude, last 5 s (N)", f"{amplitude[1]:.4g}"),
+        ("samples", f"{len(s.eta)}"),
+        ("simulated time (s)", f"{len(s.eta) * dt:.2f}"),
+        ("wall time of the node run (s)", f"{wall:.2f}"),
+        ("real-time factor", f"{len(s.eta) * dt / wall:.1f}"),
+        ("sample spacing in the recording (s)",
+         f"{gaps.min():.6g} to {gaps.max():.6g}" if len(gaps) else "-"),
+        ("/clock messages recorded", f"{len(s.clock)}"),
+        ("first wrench at (s)", f"{s.t_first[0]:.2f}" if len(s.t_first) else "none"),
+        ("wrenches published", f"{len(s.first)}"),
+        ("linear answer, offline (s wall)", f"{wall_ref:.2f}"),
+        ("its elevation vs the recorded, max (m)", f"{np.max(np.abs(eta_lin - s.eta)):.2g}"),
     ]
-    if len(drift):
-        rows += [("mean drift Fx (N)", f"{drift[-1, 0]:.4g}"),
-                 ("mean drift Fz (N)", f"{drift[-1, 1]:.4g}")]
+    index = np.round(s.t_first / dt).astype(int)
+    bounds = [t0 for t0, _ in schedule.segments] + [np.inf]
+    for (t0, u), t1 in zip(schedule.segments, bounds[1:], strict=True):
+        lo = t0 + (_SETTLE_S if t0 > 0 else 0.0)
+        on = (s.t_first >= lo) & (s.t_first < t1)
+        node, lin = s.first[on], linear[index[on]]
+        label = f"U = {u:g} m/s, t in [{lo:g}, {min(t1, len(s.eta) * dt):g}) s"
+        if not on.any():
+            rows.append((f"{label}: node vs linear", "no wrench there"))
+            continue
+        for k, name in enumerate(("Fx", "Fz")):
+            rows.append((f"{label}: {name} rms node / linear (N)",
+                         f"{_rms(node[:, k]):.4g} / {_rms(lin[:, k]):.4g}, rms difference "
+                         f"{_rms(node[:, k] - lin[:, k]) / _rms(lin[:, k]):.0%} of linear"))
+    if len(s.drift):
+        rows += [("drift at the end, Fx / Fz (N)", f"{s.drift[-1, 0]:.4g} / {s.drift[-1, 1]:.4g}")]
     else:
-        rows += [("mean drift", "not published (window not full or not available)")]
+        rows += [("drift", "not published (window not full or not available)")]
     rows += [
-        ("step latency median (ms)", f"{1e3 * np.median(latencies):.3f}"),
-        ("step latency p99 (ms)", f"{1e3 * np.percentile(latencies, 99):.3f}"),
+        ("step latency median / p99 (ms)",
+         f"{1e3 * np.median(latencies):.3f} / {1e3 * np.percentile(latencies, 99):.3f}"),
         ("step budget (ms)", f"{1e3 * dt:.1f}"),
         ("recording", str(bag_path)),
         ("figure", str(png)),

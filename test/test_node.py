@@ -30,6 +30,7 @@ from std_msgs.msg import Float64  # noqa: E402
 
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator  # noqa: E402
 from cylinder_hydro.recording import open_bag  # noqa: E402
+from cylinder_hydro.recording.replay import withheld  # noqa: E402
 from cylinder_hydro.ros.interface import ELEVATION_QOS, OUTPUT_QOS  # noqa: E402
 from cylinder_hydro.ros.wave_load_node import WaveLoadNode  # noqa: E402
 
@@ -53,14 +54,23 @@ class _Probe:
         self.current = self.node.create_publisher(Float64, 'current_speed', 10)
         self.clock = self.node.create_publisher(Clock, '/clock', 10)
         self.first, self.drift, self.diagnostics = [], [], []
+        self.answers = 0  # samples answered: a wrench, or a status saying it was withheld
         self.node.create_subscription(WrenchStamped, 'wave_force/first_order',
-                                      self.first.append, OUTPUT_QOS)
+                                      self._on_first, OUTPUT_QOS)
         self.node.create_subscription(WrenchStamped, 'wave_force/drift', self.drift.append,
                                       OUTPUT_QOS)
-        self.node.create_subscription(DiagnosticArray, 'diagnostics', self.diagnostics.append,
+        self.node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics,
                                       OUTPUT_QOS)
         self.executor = executor
         executor.add_node(self.node)
+
+    def _on_first(self, msg):
+        self.first.append(msg)
+        self.answers += 1
+
+    def _on_diagnostics(self, msg):
+        self.diagnostics.append(msg)
+        self.answers += withheld(msg)
 
     def spin_until(self, condition, timeout=20.0):
         end = time.monotonic() + timeout
@@ -73,11 +83,11 @@ class _Probe:
                         and self.node.count_publishers('wave_force/first_order') >= 1)
 
     def send(self, samples, start=0):
-        """Publish samples one at a time, waiting for each wrench (one BEM step each)."""
+        """Publish samples one at a time, waiting for each answer (one BEM step each)."""
         for n in range(start, start + samples):
-            expected = len(self.first) + 1
+            expected = self.answers + 1
             self.eta.publish(Float64(data=_elevation(n)))
-            self.spin_until(lambda e=expected: len(self.first) >= e)
+            self.spin_until(lambda e=expected: self.answers >= e)
 
 
 def _node(context, executor, **overrides):
@@ -90,7 +100,11 @@ def _node(context, executor, **overrides):
     return node
 
 
-def test_node_publishes_the_estimators_wrench_for_every_sample(context):
+def _ns(stamp):
+    return stamp.sec * 10**9 + stamp.nanosec
+
+
+def test_node_publishes_the_estimators_wrench_for_every_ready_sample(context):
     executor = SingleThreadedExecutor(context=context)
     node = _node(context, executor)
     probe = _Probe(context, executor)
@@ -99,17 +113,29 @@ def test_node_publishes_the_estimators_wrench_for_every_sample(context):
     probe.send(n)
     node.destroy_node()
 
-    assert len(probe.first) == n
+    config = EstimatorConfig.from_parameters(
+        {k: v for k, v in NODE_PARAMETERS.items() if k != 'frame_id'}
+    )
+    with WaveLoadEstimator(config, block_on_build=True) as est:
+        outs = [est.step(_elevation(k), 0.0) for k in range(n)]
+    ready = [k for k, out in enumerate(outs) if out.diagnostics.ready]
+    # Nothing while the wave is identified and the model ramps up; then every sample.
+    assert 0 < ready[0] and ready == list(range(ready[0], n))
+    assert len(probe.first) == len(ready)
+    assert sum(withheld(d) for d in probe.diagnostics) == ready[0]
+    # Stamped with the sample times: exactly time_step apart, from the first sample's
+    # receipt (the withheld samples keep their places on the time axis).
+    stamps = np.array([_ns(m.header.stamp) for m in probe.first])
+    assert np.all(np.diff(stamps) == round(DT * 1e9))
+    t0 = stamps[0] - ready[0] * round(DT * 1e9)
+    assert {_ns(d.header.stamp) for d in probe.diagnostics if withheld(d)} \
+        == {t0 + k * round(DT * 1e9) for k in range(ready[0])}
     assert {m.header.frame_id for m in probe.first} == {'hull'}
     forces = np.array([[m.wrench.force.x, m.wrench.force.z] for m in probe.first])
     torques = np.array([[m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z]
                         for m in probe.first])
     assert np.all(np.isfinite(forces)) and np.all(torques == 0.0)
-    config = EstimatorConfig.from_parameters(
-        {k: v for k, v in NODE_PARAMETERS.items() if k != 'frame_id'}
-    )
-    with WaveLoadEstimator(config, block_on_build=True) as est:
-        offline = np.array([est.step(_elevation(k), 0.0).first_order for k in range(n)])
+    offline = np.array([outs[k].first_order for k in ready])
     assert np.max(np.abs(offline[-50:])) > 1.0  # the wave is on: forces of order rho g a R
     np.testing.assert_allclose(forces, offline, rtol=1e-12, atol=1e-9)
     assert probe.diagnostics
@@ -153,15 +179,19 @@ def test_length_change_at_run_time_scales_the_force(context):
     node = _node(context, executor)
     probe = _Probe(context, executor)
     probe.connect()
-    probe.send(200)
+    probe.send(220)
     before = np.array([[m.wrench.force.x, m.wrench.force.z] for m in probe.first[-20:]])
+    stamps_before = [_ns(m.header.stamp) for m in probe.first]
     assert node.set_parameters([Parameter('length', value=3.0)])[0].successful
     # The rebuilt estimator starts again from rest, on a new sample clock: fed the same
     # stream from its start, it gives 3 times the force.
-    probe.send(200)
+    probe.send(220)
     node.destroy_node()
     after = np.array([[m.wrench.force.x, m.wrench.force.z] for m in probe.first[-20:]])
+    assert len(probe.first) == 2 * len(stamps_before) and len(before) == 20
     np.testing.assert_allclose(after, 3.0 * before, rtol=1e-9, atol=1e-6)
+    # Its sample times start again at the receipt of its first sample, later.
+    assert _ns(probe.first[len(stamps_before)].header.stamp) > stamps_before[-1]
 
 
 def test_recording_holds_inputs_outputs_and_parameters(context, tmp_path):
@@ -187,8 +217,8 @@ def test_recording_holds_inputs_outputs_and_parameters(context, tmp_path):
         first = [m.message for m in bag.messages(['/wave_force/first_order'])]
         eta = [m.message.data for m in bag.messages(['/wave_elevation'])]
     assert not bag.truncated
-    assert counts['/wave_elevation'] == n
-    assert counts['/wave_force/first_order'] == n
+    assert counts['/wave_elevation'] == counts['/clock'] == n
+    assert counts['/wave_force/first_order'] == len(probe.first) > 0
     assert counts['/current_speed'] >= 1
     assert counts['/diagnostics'] >= 1
     assert eta == [_elevation(k) for k in range(n)]
@@ -199,21 +229,35 @@ def test_recording_holds_inputs_outputs_and_parameters(context, tmp_path):
     assert params['wave_frequency'] == W
 
 
-def test_use_sim_time_stamps_with_the_ros_clock(context):
+def test_use_sim_time_stamps_and_logs_with_the_clock_of_each_sample(context, tmp_path):
+    path = tmp_path / 'sim.mcap'
     executor = SingleThreadedExecutor(context=context)
-    node = _node(context, executor, use_sim_time=True)
+    node = _node(context, executor, use_sim_time=True, record_path=str(path))
     probe = _Probe(context, executor)
     probe.connect()
     probe.spin_until(lambda: probe.clock.get_subscription_count() >= 1)
-    sim = Clock(clock=Time(sec=1234, nanosec=500))
-    deadline = time.monotonic() + 10.0
-    while node.get_clock().now().nanoseconds != 1234 * 10**9 + 500:
-        assert time.monotonic() < deadline, 'the node did not take the /clock time'
-        probe.clock.publish(sim)
-        executor.spin_once(timeout_sec=0.05)
-    probe.send(3)
+    # A clock that is not the sample count: 1234.5 s, then steps of DT with a jitter.
+    n = 220
+    clock = [1234 * 10**9 + 5 * 10**8 + k * round(DT * 1e9) + 7_000 * (k % 3) for k in range(n)]
+    for k, ns in enumerate(clock):
+        sim = Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9))
+        deadline = time.monotonic() + 10.0
+        while node.get_clock().now().nanoseconds != ns:
+            assert time.monotonic() < deadline, 'the node did not take the /clock time'
+            probe.clock.publish(sim)
+            executor.spin_once(timeout_sec=0.05)
+        probe.send(1, start=k)
     node.destroy_node()
-    assert {(m.header.stamp.sec, m.header.stamp.nanosec) for m in probe.first} == {(1234, 500)}
+
+    stamps = [_ns(m.header.stamp) for m in probe.first]
+    assert 0 < len(stamps) < n
+    assert stamps == clock[n - len(stamps):]  # each wrench: its sample's clock
+    with open_bag(path) as bag:
+        logged = {topic: [m.log_time_ns for m in bag.messages([topic])]
+                  for topic in ('/wave_elevation', '/clock', '/wave_force/first_order')}
+        recorded_clock = [_ns(m.message.clock) for m in bag.messages(['/clock'])]
+    assert logged['/wave_elevation'] == logged['/clock'] == recorded_clock == clock
+    assert logged['/wave_force/first_order'] == stamps
 
 
 # -- the installed executable, in another process ---------------------------------------
@@ -337,7 +381,7 @@ def test_free_body_publishes_its_motion(context):
     probe.spin_until(lambda: probe.node.count_publishers('motion/pose') >= 1)
     n = 300
     probe.send(n)
-    probe.spin_until(lambda: len(poses) == n and len(twists) == n)
+    probe.spin_until(lambda: len(poses) == len(twists) == len(probe.first) > 0)
     last = node.last_output
     node.destroy_node()
     assert {m.header.frame_id for m in poses} == {'hull'}

@@ -34,7 +34,7 @@ from std_msgs.msg import Float64, String  # noqa: E402
 
 from cylinder_hydro.recording import BagWriter, open_bag  # noqa: E402
 from cylinder_hydro.recording.check import check_recording  # noqa: E402
-from cylinder_hydro.recording.replay import replay  # noqa: E402
+from cylinder_hydro.recording.replay import replay, withheld  # noqa: E402
 from cylinder_hydro.ros.interface import ELEVATION_QOS, OUTPUT_QOS  # noqa: E402
 from cylinder_hydro.ros.wave_load_node import WaveLoadNode  # noqa: E402
 
@@ -62,6 +62,7 @@ NODE_TOPICS = {
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     '/motion/pose': 'geometry_msgs/msg/PoseStamped',
     '/motion/twist': 'geometry_msgs/msg/TwistStamped',
+    '/clock': 'rosgraph_msgs/msg/Clock',
 }
 OUTPUT_TOPICS = ('/wave_force/first_order', '/wave_force/drift', '/motion/pose',
                  '/motion/twist')
@@ -105,6 +106,9 @@ def _live_run(context, path):
     probe.create_subscription(WrenchStamped, 'wave_force/first_order', first.append, OUTPUT_QOS)
     probe.create_subscription(WrenchStamped, 'wave_force/drift', drift.append, OUTPUT_QOS)
     probe.create_subscription(DiagnosticArray, 'diagnostics', diagnostics.append, OUTPUT_QOS)
+
+    def answers():  # a wrench per ready sample, a status per withheld one
+        return len(first) + sum(withheld(d) for d in diagnostics)
     executor.add_node(node)
     executor.add_node(probe)
     try:
@@ -117,7 +121,7 @@ def _live_run(context, path):
                 current.publish(Float64(data=value))
                 _spin_until(executor, lambda v=value: node._current == v)
             eta.publish(Float64(data=_elevation(n)))
-            _spin_until(executor, lambda e=n + 1: len(first) >= e)
+            _spin_until(executor, lambda e=n + 1: answers() >= e)
         end = time.monotonic() + 0.5  # the last drift and diagnostics reach the probe
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
@@ -167,8 +171,10 @@ def test_live_recording_reads_back_with_rosbags(live):
     assert types == NODE_TOPICS
     assert counts['/wave_elevation'] == N
     assert counts['/current_speed'] == len(CURRENTS)
-    assert counts['/wave_force/first_order'] == N
-    assert counts['/motion/pose'] == counts['/motion/twist'] == N
+    assert counts['/clock'] == N
+    # No wrench or motion while the wave is identified and the model starts.
+    assert 0 < counts['/wave_force/first_order'] == len(heard['first']) < N
+    assert counts['/motion/pose'] == counts['/motion/twist'] == len(heard['first'])
     assert counts['/wave_force/drift'] == len(heard['drift']) > 0
     assert counts['/diagnostics'] == len(heard['diagnostics']) > 0
     assert eta == [_elevation(n) for n in range(N)]
@@ -207,7 +213,8 @@ def test_check_command_reports_and_plots(live, tmp_path, capsys):
     assert main(['check', str(path), '--plot', str(png)]) == 0
     out = capsys.readouterr().out
     rows = {line.split()[0]: line.split() for line in out.splitlines() if line.strip()}
-    assert rows['first_order'][1:3] == [str(N), str(N)]
+    n_first = str(len(_series(path, '/wave_force/first_order')))
+    assert rows['first_order'][1:3] == [n_first, n_first]
     assert 'ok:' in out and 'FAIL' not in out
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
@@ -238,9 +245,9 @@ def test_check_fails_on_a_changed_output(live, tmp_path, capsys):
     path, _ = live
     with open_bag(path) as bag:
         scale = np.max(np.abs(_series(path, '/wave_force/first_order')))
-        assert bag.channel('/wave_force/first_order').message_count == N
+        count = bag.channel('/wave_force/first_order').message_count
     changed = tmp_path / 'changed.mcap'
-    index = N - 50
+    index = count - 50
     _copy_with_change(path, changed, '/wave_force/first_order', index, 1e-6 * scale)
     with open_bag(changed) as bag:
         result = check_recording(bag)
@@ -292,7 +299,7 @@ def test_replay_into_a_second_node_gives_the_recorded_outputs(live, ros_domain_i
             assert result.published == {'/current_speed': len(CURRENTS),
                                         '/wave_elevation': N}
             assert result.consumed == N
-            assert set(result.not_selected) == {*OUTPUT_TOPICS, '/diagnostics'}
+            assert set(result.not_selected) == {*OUTPUT_TOPICS, '/diagnostics', '/clock'}
         else:
             # The command line, in another process, at 2 x the recorded speed.
             run = subprocess.run(
@@ -303,7 +310,7 @@ def test_replay_into_a_second_node_gives_the_recorded_outputs(live, ros_domain_i
             )
             assert run.returncode == 0, run.stderr
             assert f'published {N} messages on /wave_elevation' in run.stdout
-            assert f'heard {N} wave_force/first_order wrenches' in run.stdout
+            assert f"heard the node's answers to {N} elevation samples" in run.stdout
         end = time.monotonic() + 10
         while node.samples < N:
             assert time.monotonic() < end, f'{node.samples} of {N} samples stepped'

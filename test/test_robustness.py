@@ -29,13 +29,14 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
+from cylinder_hydro.recording.replay import withheld  # noqa: E402
 from cylinder_hydro.ros.interface import CURRENT_QOS, ELEVATION_QOS, OUTPUT_QOS  # noqa: E402
 from cylinder_hydro.ros.wave_load_node import WaveLoadNode  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 G, W, DT, A = 9.81, 3.0, 0.05, 0.1  # m/s^2, rad/s (U = 0: intrinsic = encounter), s, m
 LIMIT = math.pi * G / (7 * W**2)  # lambda / 14 = 2 pi g / w^2 / 14 (m), 0.49 m at 3 rad/s
-WARMUP = 100  # samples before a fault: past the identification's warm-up
+WARMUP = 200  # samples before a fault: past the identification and the model's ramp
 
 
 def _eta(n):
@@ -60,11 +61,12 @@ class _Rig:
         self.current = probe.create_publisher(Float64, 'current_speed', CURRENT_QOS)
         self.clock = probe.create_publisher(Clock, '/clock', 10)
         self.first, self.drift, self.diagnostics = [], [], []
-        probe.create_subscription(WrenchStamped, 'wave_force/first_order', self.first.append,
+        self.answers = 0  # samples answered: a wrench, or a status saying it was withheld
+        probe.create_subscription(WrenchStamped, 'wave_force/first_order', self._on_first,
                                   OUTPUT_QOS)
         probe.create_subscription(WrenchStamped, 'wave_force/drift', self.drift.append,
                                   OUTPUT_QOS)
-        probe.create_subscription(DiagnosticArray, 'diagnostics', self.diagnostics.append,
+        probe.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics,
                                   OUTPUT_QOS)
         self.sent = 0
         self.t = 0.0  # simulated time (s) of the clock
@@ -73,6 +75,14 @@ class _Rig:
                         and self.current.get_subscription_count() >= 1
                         and probe.count_publishers('wave_force/first_order') >= 1
                         and probe.count_publishers('diagnostics') >= 1)
+
+    def _on_first(self, msg):
+        self.first.append(msg)
+        self.answers += 1
+
+    def _on_diagnostics(self, msg):
+        self.diagnostics.append(msg)
+        self.answers += withheld(msg)
 
     def spin_until(self, condition, timeout=20.0):
         end = time.monotonic() + timeout
@@ -103,17 +113,18 @@ class _Rig:
             self.publish([value])
 
     def publish(self, values):
-        """Publish samples at once, without moving the clock; wait for their wrenches."""
+        """Publish samples at once, without moving the clock; wait for their answers."""
         for value in values:
             self.eta.publish(Float64(data=value))
         self.sent += len(values)
-        self.spin_until(lambda: len(self.first) >= self.sent)
+        self.spin_until(lambda: self.answers >= self.sent)
 
     def warm_up(self, n=WARMUP):
         self.send([_eta(k) for k in range(n)])
 
-    def n_first(self):
-        return len(self.first)
+    def n_answered(self):
+        """Return the samples answered: by a wrench, or by a status saying why none was."""
+        return self.answers
 
     def flush(self, quiet=0.1):
         """Spin until nothing has arrived for ``quiet`` s (the diagnostics after a wrench)."""
@@ -179,7 +190,7 @@ def test_non_finite_elevation_is_held_with_an_error(rig, bad):
     r.warm_up()
     r.send([bad, bad, _eta(WARMUP + 2)])
     r.send([_eta(k) for k in range(WARMUP + 3, WARMUP + 20)])
-    assert r.n_first() == r.sent == WARMUP + 20  # one wrench per sample, the bad ones too
+    assert r.n_answered() == r.sent == WARMUP + 20  # an answer per sample, the bad ones too
     assert _all_finite(r)
     (first, second) = _reported(r, 'elevation not finite', ERROR)
     assert f'holding {_eta(WARMUP - 1):.6g} m' in first.message  # the last valid sample
@@ -192,7 +203,7 @@ def test_elevation_beyond_breaking_is_held_with_an_error(rig, bad):
     r.warm_up()
     r.send([bad, _eta(WARMUP + 1)])
     r.send([_eta(k) for k in range(WARMUP + 2, WARMUP + 20)])
-    assert r.n_first() == r.sent
+    assert r.n_answered() == r.sent
     assert _all_finite(r)
     (status,) = _reported(r, 'elevation beyond breaking', ERROR)
     assert f'lambda/14 = {LIMIT:.4g} m' in status.message
@@ -204,7 +215,7 @@ def test_steady_wave_beyond_breaking_is_clamped_with_an_error(rig):
     r = rig()
     big = 1.3 * LIMIT  # every crest beyond lambda/14: held, and the fit clamped
     r.send([big * math.cos(W * k * DT) for k in range(200)])
-    assert r.n_first() == r.sent
+    assert r.n_answered() == r.sent
     assert _all_finite(r)
     clamped = _reported(r, 'wave beyond breaking', ERROR)
     assert clamped and f'clamped to {LIMIT:.4g} m' in clamped[-1].message
@@ -220,7 +231,7 @@ def test_burst_is_stepped_in_order_with_a_warning(rig):
     burst = [_eta(k) for k in range(WARMUP, WARMUP + 60)]
     r.publish(burst)  # 60 samples at one instant
     r.send([_eta(k) for k in range(WARMUP + 60, WARMUP + 80)])
-    assert r.n_first() == r.sent == WARMUP + 80
+    assert r.n_answered() == r.sent == WARMUP + 80
     assert _all_finite(r)
     reports = _reported(r, 'elevation burst', WARN)
     assert 1 <= len(reports) <= 3  # at its start, then once per 20-sample window
@@ -232,7 +243,7 @@ def test_gap_pauses_the_model_with_a_warning(rig):
     r.warm_up()
     r.send([_eta(WARMUP)], dt=30.0)  # 30 s with no sample
     r.send([_eta(k) for k in range(WARMUP + 1, WARMUP + 20)])
-    assert r.n_first() == r.sent
+    assert r.n_answered() == r.sent
     assert _all_finite(r)
     (status,) = _reported(r, 'elevation gap', WARN)
     assert '30 s since the previous sample' in status.message
@@ -247,7 +258,7 @@ def test_clock_going_back_restarts_the_arrival_checks(rig):
     r.set_clock(0.5)  # back from 1.5 s
     r.publish([_eta(30)])
     r.send([_eta(k) for k in range(31, 60)])
-    assert r.n_first() == r.sent
+    assert r.n_answered() == r.sent
     assert _reported(r, 'elevation clock went back', WARN)
     assert not _reported(r, 'elevation burst', WARN)
 
@@ -261,7 +272,7 @@ def test_non_finite_current_is_held_with_an_error(rig, bad):
     r.send([_eta(k) for k in range(WARMUP, WARMUP + 5)])
     r.set_current(0.1)
     r.send([_eta(k) for k in range(WARMUP + 5, WARMUP + 10)])
-    assert r.n_first() == r.sent
+    assert r.n_answered() == r.sent
     assert _all_finite(r)
     errors = _reported(r, 'current not finite', ERROR)
     assert len(errors) == 5
@@ -275,7 +286,7 @@ def test_current_with_tau_beyond_a_quarter_is_held_with_an_error(rig):
     r.warm_up()
     r.set_current(0.3 * G / W)  # tau = 0.3
     r.send([_eta(k) for k in range(WARMUP, WARMUP + 5)])
-    assert r.n_first() == r.sent
+    assert r.n_answered() == r.sent
     assert _all_finite(r)
     errors = _reported(r, 'tau', ERROR)
     assert len(errors) == 5 and all('rejected' in s.message for s in errors)
@@ -294,7 +305,7 @@ def test_current_jump_is_taken_once_it_persists(rig):
     assert len(held) == 5 and all(_value(s, 'current (m/s)') == '0' for s in held)
     r.set_current(0.5)  # a real step: taken after 1 s = 20 samples
     r.send([_eta(k) for k in range(WARMUP + 10, WARMUP + 40)])
-    assert r.n_first() == r.sent
+    assert r.n_answered() == r.sent
     assert _all_finite(r)
     jumps = _reported(r, 'current jump', WARN)
     assert len(jumps) == 5 + 20
@@ -312,7 +323,7 @@ def test_node_survives_a_random_storm_of_bad_input(rig):
             r.set_current(float(rng.choice([math.nan, -50.0, 0.05, 0.3, 2.0, 1e308])))
         value = _eta(k) if rng.random() < 0.6 else float(rng.choice(choices))
         r.send([value], dt=float(rng.choice([DT, DT, 0.0, 5.0])))
-    assert r.n_first() == r.sent == 200
+    assert r.n_answered() == r.sent == 200
     assert _all_finite(r)
     assert _reported(r, 'elevation', ERROR) and _reported(r, 'current', ERROR)
 

@@ -4,13 +4,14 @@ The recording's estimator parameters (the node's parameter record,
 `EstimatorConfig.from_parameters`) build a `WaveLoadEstimator`, which is fed the recorded
 inputs in the recorded order: each ``wave_elevation`` message is one step, with the
 latest ``current_speed`` message before it (0 m/s before any, as the node starts) and its
-log time as the arrival time. The recomputed outputs are compared with the recorded
-ones, message by message:
+publish time (the node's clock at its receipt) as the arrival time. The recomputed outputs
+are compared with the recorded ones, message by message:
 
-- ``first_order``: ``wave_force/first_order``, [force.x, force.z] (N), one per sample;
+- ``first_order``: ``wave_force/first_order``, [force.x, force.z] (N), one per sample
+  once the estimate is ready;
 - ``drift``: ``wave_force/drift`` (N), one per sample once its window is full;
 - ``motion/pose`` (m) and ``motion/twist`` (m/s): [x, z] of the body's position and
-  velocity, one per sample for a free body.
+  velocity, one per sample with a wrench for a free body.
 
 The node's outputs depend on the samples only, not on its worker threads' timing
 (``build_delay``, :mod:`cylinder_hydro.loads`), so a faithful recording is reproduced to
@@ -120,6 +121,8 @@ class CheckResult:
         Parameters taken at their defaults (not recorded) or ignored (unknown).
     drift_steps : np.ndarray of shape (k,)
         Step index of each recomputed drift value.
+    first_steps : np.ndarray of shape (m,)
+        Step index of each recomputed first-order value (the ready steps).
     """
 
     steps: int
@@ -127,6 +130,7 @@ class CheckResult:
     outputs: dict[str, OutputDeviation]
     notes: tuple[str, ...] = ()
     drift_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    first_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
     def passes(self, tolerance: float) -> bool:
         """Whether every output passes (`OutputDeviation.passes`)."""
@@ -215,7 +219,7 @@ def check_recording(bag: Bag) -> CheckResult:
     by_topic = {topic: name for name, topic in output_topics.items()}
     recorded: dict[str, list[list[float]]] = {name: [] for name in OUTPUTS}
     recomputed: dict[str, list[list[float]]] = {name: [] for name in OUTPUTS}
-    drift_steps = []
+    drift_steps, first_steps = [], []
     current = 0.0
     steps = 0
     with WaveLoadEstimator(config) as estimator:
@@ -224,12 +228,15 @@ def check_recording(bag: Bag) -> CheckResult:
                 current = message.message.data
             elif message.topic == elevation:
                 out = estimator.step(message.message.data, current,
-                                     received=message.log_time_ns * 1e-9)
-                recomputed["first_order"].append(list(out.first_order))
+                                     received=message.publish_time_ns * 1e-9)
+                ready = out.diagnostics.ready
+                if ready:
+                    recomputed["first_order"].append(list(out.first_order))
+                    first_steps.append(steps)
                 if out.drift is not None:
                     recomputed["drift"].append(list(out.drift))
                     drift_steps.append(steps)
-                if out.motion is not None:
+                if ready and out.motion is not None:
                     recomputed["motion/pose"].append(list(out.motion.position))
                     recomputed["motion/twist"].append(list(out.motion.velocity))
                 steps += 1
@@ -246,7 +253,8 @@ def check_recording(bag: Bag) -> CheckResult:
         for name, (_, unit, _) in OUTPUTS.items()
         if name == "first_order" or recorded[name] or recomputed[name]
     }
-    return CheckResult(steps, config.time_step, outputs, notes, np.array(drift_steps, int))
+    return CheckResult(steps, config.time_step, outputs, notes, np.array(drift_steps, int),
+                       np.array(first_steps, int))
 
 
 def format_report(result: CheckResult, tolerance: float) -> list[str]:
@@ -303,10 +311,12 @@ def plot_check(result: CheckResult, path: str | Path) -> Path:
     first = result.outputs["first_order"]
     drift = result.outputs.get("drift")
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 7))
+    t_first = dt * result.first_steps
+    n_first = min(len(t_first), len(first.recorded))
     for k, (ax, label) in enumerate(zip(axes[:2], ("Fx", "Fz"), strict=True)):
-        ax.plot(dt * np.arange(len(first.recorded)), first.recorded[:, k], color="C0",
+        ax.plot(t_first[:n_first], first.recorded[:n_first, k], color="C0",
                 lw=2.5, alpha=0.5, label=f"{label} first order, recorded")
-        ax.plot(dt * np.arange(len(first.recomputed)), first.recomputed[:, k], "--",
+        ax.plot(t_first, first.recomputed[:, k], "--",
                 color="C0", lw=1, label=f"{label} first order, recomputed")
         if drift is not None and len(drift.recomputed):
             t_drift = dt * result.drift_steps
@@ -318,8 +328,8 @@ def plot_check(result: CheckResult, path: str | Path) -> Path:
         ax.set_ylabel(f"{label} (N)")
         ax.legend(loc="lower left", fontsize=7)
     d = first.difference
-    axes[2].plot(dt * np.arange(len(d)), d[:, 0], label="Fx")
-    axes[2].plot(dt * np.arange(len(d)), d[:, 1], label="Fz")
+    axes[2].plot(t_first[:len(d)], d[:, 0], label="Fx")
+    axes[2].plot(t_first[:len(d)], d[:, 1], label="Fz")
     axes[2].set_ylabel("recomputed - recorded (N)")
     axes[2].set_xlabel("t (s), sample time")
     axes[2].legend(loc="lower left", fontsize=7)

@@ -15,9 +15,17 @@ CDR bytes (no re-serialisation), with the QoS recorded for the channel (reliabil
 durability; history keep-last, depth at least 10).
 
 Timing. With ``rate`` the messages keep their recorded log-time spacing divided by
-``rate``. With ``as_fast_as_consumed``, each elevation sample waits for the node's
-``wave_force/first_order`` wrench before the next message goes out; a bag without an
-elevation topic has nothing to wait for, and is then published without pauses.
+``rate``. With ``as_fast_as_consumed``, each elevation sample waits for the node's answer
+before the next message goes out: its ``wave_force/first_order`` wrench, or, for a sample
+with no wrench (the estimate not ready yet, an estimator failure), its ``diagnostics``
+status whose value ``first_order`` is ``withheld``. A bag without an elevation topic has
+nothing to wait for, and is then published without pauses.
+
+Clock. With ``clock``, a rosgraph_msgs/Clock message with a message's log time goes out on
+``/clock`` before it whenever that time has advanced, as ``ros2 bag play --clock-topics-all``
+does (and ``--clock`` at each message, not at a fixed rate): a node with
+``use_sim_time`` then runs on the recording's time axis, and stamps its outputs with the
+recorded sample times. A recorded ``/clock`` channel is not replayed then.
 
 Determinism. When a node's inputs are replayed, a ``current_speed`` message is sent
 only once the node has answered every elevation sample sent before it (its wrenches
@@ -32,8 +40,7 @@ heartbeat, seconds, and can overrun its timeout.) The estimator's outputs depend
 the samples only (``build_delay``), so the node gives the recorded outputs at any rate
 it can follow; when it falls behind (waiting for a model), a replay at a rate waits
 while `MAX_AHEAD` samples are unanswered, rather than overflow the node's elevation
-queue (depth 100). A node that answers no more (or publishes no wrench for a sample,
-which it does only on an estimator failure) ends the replay with `ReplayError`.
+queue (depth 100). A node that answers no more ends the replay with `ReplayError`.
 
 All messages to be sent are read before the first is published, so a damaged bag
 raises `BagError` before anything reaches a topic.
@@ -50,9 +57,12 @@ from typing import Any
 
 import rclpy
 import yaml
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from cylinder_hydro.recording.definitions import message_class
 from cylinder_hydro.recording.reader import Bag, BagError, BagMessage, ChannelInfo
@@ -63,7 +73,11 @@ NODE_INPUTS = ("wave_elevation", "current_speed")
 
 ELEVATION = "wave_elevation"
 FIRST_ORDER = "wave_force/first_order"
-"""The node's output, one wrench per elevation sample, relative to its namespace."""
+"""The node's output, one wrench per ready elevation sample, relative to its namespace."""
+DIAGNOSTICS = "diagnostics"
+"""The node's status topic, relative to its namespace: the answer to a sample without a
+wrench."""
+CLOCK = "/clock"
 
 _MIN_DEPTH = 10
 MAX_AHEAD = 50
@@ -91,8 +105,9 @@ class ReplayResult:
         Replayable topics with messages that were left out (a node recording's outputs,
         or topics outside ``topics``).
     consumed : int or None
-        ``wave_force/first_order`` wrenches heard while replaying a node's inputs; None
-        when no elevation topic was replayed.
+        Samples the node answered while replaying its inputs (wrenches, and
+        ``diagnostics`` for samples without one); None when no elevation topic was
+        replayed.
     wall_time : float
         Wall time of the publishing (s), connection excluded.
     """
@@ -213,10 +228,16 @@ def select_channels(
     return chosen, tuple(c.topic for c in replayable if c.topic not in names)
 
 
-def _first_order_topic(elevation_topic: str) -> str:
-    """Return the node's wrench topic beside its elevation topic (same namespace)."""
+def _beside(elevation_topic: str, name: str) -> str:
+    """Return the node's topic ``name`` beside its elevation topic (same namespace)."""
     parent = str(PurePosixPath(elevation_topic).parent)
-    return f"{parent.rstrip('/')}/{FIRST_ORDER}"
+    return f"{parent.rstrip('/')}/{name}"
+
+
+def withheld(msg: DiagnosticArray) -> bool:
+    """Whether a node's status answers a sample for which it published no wrench."""
+    return any(kv.key == "first_order" and kv.value == "withheld"
+               for status in msg.status for kv in status.values)
 
 
 def replay(
@@ -225,6 +246,7 @@ def replay(
     *,
     rate: float = 1.0,
     as_fast_as_consumed: bool = False,
+    clock: bool = False,
     topics: Iterable[str] | None = None,
     connect_timeout: float = 10.0,
     consume_timeout: float = 30.0,
@@ -242,8 +264,10 @@ def replay(
         Speed-up of the recorded timing, > 0 (2 = twice as fast). Ignored with
         ``as_fast_as_consumed``.
     as_fast_as_consumed : bool
-        Send each elevation sample once the node's first-order wrench for the previous
-        one is heard, and the other messages without pauses.
+        Send each elevation sample once the node's answer to the previous one is heard,
+        and the other messages without pauses.
+    clock : bool
+        Publish the log times on ``/clock`` (module docstring, Clock).
     topics : iterable of str, optional
         Topics to replay; see `select_channels`.
     connect_timeout : float
@@ -272,13 +296,17 @@ def replay(
         raise ValueError(f"rate must be > 0, got {rate}")
     say = log if log is not None else (lambda line: print(line, file=sys.stderr))
     channels, not_selected = select_channels(bag, topics)
+    if clock and any(c.topic == CLOCK for c in channels):
+        channels = [c for c in channels if c.topic != CLOCK]
+        not_selected = (*not_selected, CLOCK)
     # Read before saying anything: a damaged bag gives its one error line only.
     messages: list[BagMessage] = list(bag.messages([c.topic for c in channels]))
     for channel in bag.skipped_channels:
         say(f"replay: skipping {channel.topic}: {channel.skip_reason}")
     for topic in not_selected:
-        say(f"replay: not replaying {topic}"
-            + (": an output of wave_load_node" if topics is None else ""))
+        reason = ": published from the log times (--clock)" if topic == CLOCK and clock \
+            else ": an output of wave_load_node" if topics is None else ""
+        say(f"replay: not replaying {topic}{reason}")
     if not channels:
         raise BagError(f"{bag.path}: no channel with messages that can be replayed")
     if as_fast_as_consumed and not any(_name(c.topic) == ELEVATION for c in channels):
@@ -295,25 +323,33 @@ def replay(
             )
             for c in channels
         }
+        clock_publisher = None
+        if clock:
+            from cylinder_hydro.ros.interface import CLOCK_QOS
+
+            clock_publisher = node.create_publisher(Clock, CLOCK, CLOCK_QOS)
         elevation = next((c.topic for c in channels if _name(c.topic) == ELEVATION), None)
         heard: list[Any] = []
         subscription = None
         if elevation is not None:
+            answers = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
             subscription = node.create_subscription(
-                WrenchStamped, _first_order_topic(elevation), heard.append,
-                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
-            )
+                WrenchStamped, _beside(elevation, FIRST_ORDER), heard.append, answers)
+            node.create_subscription(
+                DiagnosticArray, _beside(elevation, DIAGNOSTICS),
+                lambda msg: heard.append(msg) if withheld(msg) else None, answers)
         _connect(executor, publishers, subscription, elevation, connect_timeout, say)
 
         published = dict.fromkeys(publishers, 0)
         start = time.monotonic()
         t0 = messages[0].log_time_ns
         samples = 0
+        clock_ns = -1
 
         def answered(n: int) -> None:
             """Spin until the node has answered n samples; ReplayError after the timeout."""
             _spin_until(executor, lambda: len(heard) >= n, consume_timeout,
-                        lambda: f"{_first_order_topic(elevation)}: {len(heard)} wrenches "
+                        lambda: f"{_beside(elevation, FIRST_ORDER)}: {len(heard)} answers "
                         f"for {n} elevation samples after {consume_timeout} s")
 
         for message in messages:
@@ -326,6 +362,10 @@ def replay(
                     answered(samples)  # a barrier: the node has stepped every sample so far
                 elif not as_fast_as_consumed:
                     answered(samples + 1 - MAX_AHEAD)  # never more unanswered than that
+            if clock_publisher is not None and message.log_time_ns > clock_ns:
+                clock_ns = message.log_time_ns
+                clock_publisher.publish(Clock(clock=Time(
+                    sec=clock_ns // 10**9, nanosec=clock_ns % 10**9)))
             publishers[message.topic].publish(message.data)
             published[message.topic] += 1
             if message.topic == elevation:
@@ -390,7 +430,8 @@ def main(args: Any) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        ``file``, ``rate`` (> 0) or ``as_fast_as_consumed``, ``topic`` (list or None),
+        ``file``, ``rate`` (> 0) or ``as_fast_as_consumed``, ``clock``, ``topic`` (list
+        or None),
         ``domain_id`` (or None for ROS_DOMAIN_ID), ``allow_truncated``, ``wait`` (s),
         ``timeout`` (s).
 
@@ -421,7 +462,8 @@ def main(args: Any) -> int:
         rclpy.init(context=context, domain_id=args.domain_id)
         result = replay(
             bag, context, rate=args.rate, as_fast_as_consumed=args.as_fast_as_consumed,
-            topics=args.topic, connect_timeout=args.wait, consume_timeout=args.timeout,
+            clock=args.clock, topics=args.topic, connect_timeout=args.wait,
+            consume_timeout=args.timeout,
         )
     except BagError as e:
         return error(2, str(e))
@@ -436,6 +478,6 @@ def main(args: Any) -> int:
     for topic, count in result.published.items():
         print(f"published {count} messages on {topic}")
     if result.consumed is not None:
-        print(f"heard {result.consumed} wave_force/first_order wrenches")
+        print(f"heard the node's answers to {result.consumed} elevation samples")
     print(f"wall time {result.wall_time:.3f} s")
     return 0

@@ -1,7 +1,9 @@
 """What the two nodes share: the QoS of their topics and how parameters are declared.
 
 ``wave_elevation`` is reliable with a depth of 100 so that no sample is dropped (each is a
-BEM step); ``current_speed`` keeps the latest value only; outputs are reliable, depth 10.
+BEM step); ``current_speed`` keeps the latest value only; outputs are reliable, depth 10;
+``/clock`` keeps the latest time, reliable (which best-effort clock subscriptions, such as
+rclpy's, also match) so that a source publishing it before each sample loses none.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 ELEVATION_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 CURRENT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 OUTPUT_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def declare_parameters(node: Node, floats: dict, integers: dict, strings: dict,

@@ -9,26 +9,34 @@ Topics (names relative to the node's namespace):
 - publishes ``wave_force/first_order`` (geometry_msgs/WrenchStamped, N, frame
   ``frame_id``): the first-order wave force on the whole length, force.x along the
   current and the waves, force.z up; torques zero (the force passes through the axis);
-  one message per elevation sample;
+  one message per elevation sample once the estimate is ready (the wave identified and
+  the model past its ramp), none before;
 - publishes ``wave_force/drift`` (geometry_msgs/WrenchStamped, N): the mean second-order
-  force over ``drift_window`` seconds, once that window is full and only if the
-  second-order force is available (:mod:`cylinder_hydro.drift`);
+  force over ``drift_window`` seconds of ready samples, once that window is full and only
+  if the second-order force is available (:mod:`cylinder_hydro.drift`);
 - publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray): one status with the step
-  latency, current, tau, identified wave and warnings, once a second of samples and at
-  every step with a warning; level ERROR when an input was replaced, clamped or refused,
-  WARN for the other warnings (docs/robustness.md lists the cases);
-- with ``body: free``, ``motion/pose`` (geometry_msgs/PoseStamped, m): the body's sway
-  (pose.position.x) and heave (pose.position.z) from its rest position, orientation
+  latency, current, tau, identified wave and warnings, once a second of samples, at
+  every step with a warning and at every step that publishes no wrench (the message
+  says why; its value ``first_order`` is ``withheld``); level ERROR when an input was
+  replaced, clamped or refused, WARN for the other warnings (docs/robustness.md lists
+  the cases);
+- with ``body: free`` only, ``motion/pose`` (geometry_msgs/PoseStamped, m): the body's
+  sway (pose.position.x) and heave (pose.position.z) from its rest position, orientation
   identity (no roll), and ``motion/twist`` (geometry_msgs/TwistStamped, m/s): their
-  rates in twist.linear.x and twist.linear.z; one each per sample. The first-order
-  wrench of a free body includes the radiation force of its motion.
+  rates in twist.linear.x and twist.linear.z; one each per sample with a wrench. The
+  first-order wrench of a free body includes the radiation force of its motion.
 
-Messages are stamped with the node's clock, so ``use_sim_time`` is honoured. With
-``record_path`` set, every input and output message and the parameters are written to an
-MCAP file (rosbag2 layout, :class:`cylinder_hydro.recording.BagWriter`), closed at
-shutdown. Estimator parameters changed at run time are validated together (e.g. draft
-below 2 radius) and rebuild the estimator, which then starts again from rest; invalid
-ones are refused with the reason, at start-up too (the node then exits with status 1).
+Every output is stamped with the time of the sample it belongs to
+(:mod:`cylinder_hydro.ros.time_base`): with ``use_sim_time``, the /clock time at that
+sample's receipt; without, the first sample's receipt plus n ``time_step``. With
+``record_path`` set, every input and output message, a ``/clock`` message
+(rosgraph_msgs/Clock) with each sample's time, and the parameters are written to an MCAP
+file (rosbag2 layout, :class:`cylinder_hydro.recording.BagWriter`), closed at shutdown;
+log times are on the same time base (an input at the time of the sample it applies to),
+publish times the node's clock at receipt or publication. Estimator parameters changed
+at run time are validated together (e.g. draft below 2 radius) and rebuild the estimator,
+which then starts again from rest (and at sample 0 of its time base); invalid ones are
+refused with the reason, at start-up too (the node then exits with status 1).
 Bad samples never stop the node and never reach a wrench (docs/robustness.md).
 """
 
@@ -45,18 +53,22 @@ from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 from threadpoolctl import threadpool_limits
 
 from cylinder_hydro.loads import EstimatorConfig, StepOutput, WaveLoadEstimator, finite_pair
 from cylinder_hydro.ros import spin
 from cylinder_hydro.ros.interface import (
+    CLOCK_QOS,
     CURRENT_QOS,
     ELEVATION_QOS,
     OUTPUT_QOS,
     declare_parameters,
     parameter_help,
 )
+from cylinder_hydro.ros.time_base import TimeBase
 
 NODE_NAME = "wave_load_node"
 
@@ -155,8 +167,8 @@ class WaveLoadNode(Node):
                                                 OUTPUT_QOS)
         self._pub_drift = self.create_publisher(WrenchStamped, "wave_force/drift", OUTPUT_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", OUTPUT_QOS)
-        self._pub_pose = self.create_publisher(PoseStamped, "motion/pose", OUTPUT_QOS)
-        self._pub_twist = self.create_publisher(TwistStamped, "motion/twist", OUTPUT_QOS)
+        self._pub_pose = self._pub_twist = None
+        self._time_base = TimeBase(config.time_step, self._sim_time())
         # One message per output, refilled at every sample: publish() and the recorder
         # serialise at once, and building nested messages costs more than the step.
         self._msg_first, self._msg_drift = WrenchStamped(), WrenchStamped()
@@ -170,9 +182,11 @@ class WaveLoadNode(Node):
         self._sub_eta = self.create_subscription(Float64, "wave_elevation", self._on_elevation,
                                                  ELEVATION_QOS)
         self._recorder = None
+        self._motion_recorded = False
         record_path = self.get_parameter("record_path").value
         if record_path:
             self._open_recording(record_path)
+        self._advertise_motion(config.body == "free")
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
@@ -209,9 +223,30 @@ class WaveLoadNode(Node):
             self.estimator.close()
             self.estimator = WaveLoadEstimator(config)
             self._diagnostics_every = max(1, round(1.0 / config.time_step))
+            self._advertise_motion(config.body == "free")
             self.get_logger().info(f"estimator rebuilt for changed {sorted(names)}")
+        if names & {*ESTIMATOR_PARAMETERS, "use_sim_time"}:
+            # The rebuilt estimator starts at sample 0, and so do its sample times.
+            self._time_base.restart(self.estimator.config.time_step, self._sim_time())
         if self._recorder is not None:
             self._recorder.write_parameters(self._parameter_values())
+
+    def _sim_time(self) -> bool:
+        return bool(self.get_parameter("use_sim_time").value)
+
+    def _advertise_motion(self, free: bool) -> None:
+        """Create the motion publishers for a free body, destroy them for a fixed one."""
+        if free and self._pub_pose is None:
+            self._pub_pose = self.create_publisher(PoseStamped, "motion/pose", OUTPUT_QOS)
+            self._pub_twist = self.create_publisher(TwistStamped, "motion/twist", OUTPUT_QOS)
+            if self._recorder is not None and not self._motion_recorded:
+                self._recorder.add_topic(self._pub_pose.topic_name, PoseStamped, OUTPUT_QOS)
+                self._recorder.add_topic(self._pub_twist.topic_name, TwistStamped, OUTPUT_QOS)
+                self._motion_recorded = True
+        elif not free and self._pub_pose is not None:
+            self.destroy_publisher(self._pub_pose)
+            self.destroy_publisher(self._pub_twist)
+            self._pub_pose = self._pub_twist = None
 
     # -- recording --------------------------------------------------------------------
 
@@ -225,47 +260,54 @@ class WaveLoadNode(Node):
             (self._pub_first, WrenchStamped, OUTPUT_QOS),
             (self._pub_drift, WrenchStamped, OUTPUT_QOS),
             (self._pub_diag, DiagnosticArray, OUTPUT_QOS),
-            (self._pub_pose, PoseStamped, OUTPUT_QOS),
-            (self._pub_twist, TwistStamped, OUTPUT_QOS),
         ):
             self._recorder.add_topic(endpoint.topic_name, kind, qos)
+        self._recorder.add_topic("/clock", Clock, CLOCK_QOS)
         self._recorder.write_parameters(self._parameter_values())
         self.get_logger().info(f"recording to {self._recorder.mcap_path}")
 
-    def _record(self, endpoint, msg, time_ns: int) -> None:
+    def _record(self, topic: str, msg, log_ns: int, publish_ns: int) -> None:
         if self._recorder is not None:
-            self._recorder.write(endpoint.topic_name, msg, max(0, time_ns))
+            self._recorder.write(topic, msg, max(0, log_ns), max(0, publish_ns))
 
     # -- callbacks --------------------------------------------------------------------
 
     def _on_current(self, msg: Float64) -> None:
         self._current = msg.data
-        self._record(self._sub_current, msg, self.get_clock().now().nanoseconds)
+        now = self.get_clock().now().nanoseconds
+        # Logged at the time of the sample it applies to, the next one.
+        self._record(self._sub_current.topic_name, msg, self._time_base.next_ns(now), now)
 
     def _on_elevation(self, msg: Float64) -> None:
-        now = self.get_clock().now()
-        self._record(self._sub_eta, msg, now.nanoseconds)
+        now = self.get_clock().now().nanoseconds
+        t = self._time_base.receive(now)
+        self._record("/clock", Clock(clock=Time(nanoseconds=t).to_msg()), t, now)
+        self._record(self._sub_eta.topic_name, msg, t, now)
         try:
-            out = self.estimator.step(msg.data, self._current, received=now.nanoseconds * 1e-9)
+            out = self.estimator.step(msg.data, self._current, received=now * 1e-9)
         except Exception as error:  # a bug: keep the node up, publish no number, say so
+            self._time_base.unreceive()  # the estimator's sample count did not advance
             self.get_logger().error(f"estimator step failed: {error!r}", once=True)
-            self._publish_failure(f"estimator step failed: {error!r}", now)
+            self._publish_failure(f"estimator step failed: {error!r}", t, now)
             return
         if not (finite_pair(out.first_order) and (out.drift is None or finite_pair(out.drift))):
-            self._publish_failure("estimator returned a non-finite force: not published", now)
+            self._publish_failure("estimator returned a non-finite force: not published", t, now)
             return
         self.samples += 1
         self.last_output = out
         self.latencies.append(out.diagnostics.latency)
-        stamp = now.to_msg()
-        first = _wrench(self._msg_first, stamp, self.frame_id, out.first_order)
-        self._pub_first.publish(first)
-        self._record(self._pub_first, first, now.nanoseconds)
+        t = self._time_base.time_ns(round(out.time / self.estimator.config.time_step))
+        stamp = Time(nanoseconds=t).to_msg()
+        ready = out.diagnostics.ready
+        if ready:
+            first = _wrench(self._msg_first, stamp, self.frame_id, out.first_order)
+            self._pub_first.publish(first)
+            self._record(self._pub_first.topic_name, first, t, now)
         if out.drift is not None:
             drift = _wrench(self._msg_drift, stamp, self.frame_id, out.drift)
             self._pub_drift.publish(drift)
-            self._record(self._pub_drift, drift, now.nanoseconds)
-        if out.motion is not None:
+            self._record(self._pub_drift.topic_name, drift, t, now)
+        if ready and out.motion is not None and self._pub_pose is not None:
             pose, twist = self._msg_pose, self._msg_twist
             pose.header.stamp, pose.header.frame_id = stamp, self.frame_id
             pose.pose.position.x = float(out.motion.position[0])
@@ -275,21 +317,22 @@ class WaveLoadNode(Node):
             twist.twist.linear.z = float(out.motion.velocity[1])
             self._pub_pose.publish(pose)
             self._pub_twist.publish(twist)
-            self._record(self._pub_pose, pose, now.nanoseconds)
-            self._record(self._pub_twist, twist, now.nanoseconds)
-        if out.diagnostics.warnings or self.samples % self._diagnostics_every == 1:
+            self._record(self._pub_pose.topic_name, pose, t, now)
+            self._record(self._pub_twist.topic_name, twist, t, now)
+        if not ready or out.diagnostics.warnings or self.samples % self._diagnostics_every == 1:
             diag = self._diagnostics(out, stamp)
             self._pub_diag.publish(diag)
-            self._record(self._pub_diag, diag, now.nanoseconds)
+            self._record(self._pub_diag.topic_name, diag, t, now)
 
-    def _publish_failure(self, message: str, now) -> None:
+    def _publish_failure(self, message: str, t: int, now: int) -> None:
         status = DiagnosticStatus(level=DiagnosticStatus.ERROR, message=message,
                                   name=f"{self.get_name()}: wave load estimator",
-                                  hardware_id=self.frame_id)
+                                  hardware_id=self.frame_id,
+                                  values=[KeyValue(key="first_order", value="withheld")])
         diag = DiagnosticArray(status=[status])
-        diag.header.stamp = now.to_msg()
+        diag.header.stamp = Time(nanoseconds=t).to_msg()
         self._pub_diag.publish(diag)
-        self._record(self._pub_diag, diag, now.nanoseconds)
+        self._record(self._pub_diag.topic_name, diag, t, now)
 
     def _diagnostics(self, out: StepOutput, stamp) -> DiagnosticArray:
         d = out.diagnostics
@@ -301,7 +344,7 @@ class WaveLoadNode(Node):
             status.message = "; ".join(d.warnings)
         elif not d.ready:
             status.level = DiagnosticStatus.OK
-            status.message = "identifying the wave / starting the model"
+            status.message = "identifying the wave / starting the model: no wrench yet"
         else:
             status.level = DiagnosticStatus.OK
             status.message = "ok"
@@ -317,6 +360,7 @@ class WaveLoadNode(Node):
             "model current (m/s)": d.model_current,
             "switching model": d.switching,
             "ready": d.ready,
+            "first_order": "published" if d.ready else "withheld",
             "samples": self.samples,
         }
         for j, tone in enumerate(d.wave[:5]):
