@@ -349,10 +349,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """Parse ``cylinder-hydro`` arguments (without the program name), negative lists included."""
+    return build_parser().parse_args(_join_negative_lists(argv))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else argv))
+    args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         return args.run(args)
     except UnsettledRunError as exc:

@@ -1,4 +1,4 @@
-"""Session-wide test set-up: ROS 2 traffic stays on this host, tests can get their own domain."""
+"""Test set-up for the whole run: ROS 2 traffic stays on this host, tests get their own domain."""
 
 import itertools
 import os
@@ -18,7 +18,7 @@ if sys.prefix not in _ament_prefixes:
     os.environ['AMENT_PREFIX_PATH'] = os.pathsep.join([*_ament_prefixes, sys.prefix])
 
 # Domain IDs 0..101 keep Fast DDS's ports below Linux's ephemeral port range. ROS's default
-# (0) and the session's own domain are left to processes that did not ask for one.
+# (0) and the caller's ROS_DOMAIN_ID are left to processes that did not ask for one.
 _DOMAIN_IDS = 102
 _RESERVED_DOMAINS = {0, int(os.environ.get('ROS_DOMAIN_ID', '0'))}
 # Start at a pid-dependent offset so that concurrent pytest runs rarely share a domain.
@@ -36,7 +36,7 @@ def ros_domain_id(monkeypatch):
     Returns
     -------
     int
-        The domain ID, in 1..101 and different from the session's ROS_DOMAIN_ID.
+        The domain ID, in 1..101 and different from the caller's ROS_DOMAIN_ID.
     """
     domain = next(_free_domains)
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))

@@ -76,3 +76,16 @@ def test_coefficients_table_without_json():
     assert "A11" in proc.stdout and "kg/m" in proc.stdout
     with pytest.raises(json.JSONDecodeError):
         json.loads(proc.stdout)
+
+
+def test_number_lists_may_start_with_a_negative_number():
+    from cylinder_hydro.cli import parse_args
+
+    args = parse_args(["coefficients", "--fn", "-0.035,0,0.035", "--omega", "-1,0.8"])
+    assert args.fn == [-0.035, 0.0, 0.035] and args.omega == [-1.0, 0.8]
+    assert parse_args(["drift", "--fn=-0.07", "--omega", "1", "--body", "free"]).fn == [-0.07]
+    assert parse_args(["demo", "--current-schedule", "-0.1,0,5,0.2"]).current_schedule \
+        == [-0.1, 0.0, 5.0, 0.2]
+    # An option after --fn is still an option, and a missing list is still refused.
+    proc = _run("coefficients", "--fn", "--omega", "0.8")
+    assert proc.returncode == 2 and "--fn: expected one argument" in proc.stderr

@@ -149,9 +149,9 @@ def test_near_field_equals_momentum_flux_with_current(fn, free):
 
 
 def test_free_body_near_heave_resonance_in_current():
-    # The worst free-body point until the sixth session (0.928): its gap came with the
-    # sway, whose mean-potential data did not conserve mass at the waterline
-    # (test_drift_forced; docs/drift.md, section 9).  Measured 0.996.
+    # The free body's hardest point: its gap comes with the sway, and closes only with
+    # mean-potential data that conserve mass at the waterline (test_drift_forced;
+    # docs/drift.md, section 9).  Measured 0.996.
     res = _drift(0.8, 0.14, True)
     assert abs(res.rao[0]) > 0.3  # the body sways
     assert res.mean_force[0] == pytest.approx(res.far_field, rel=0.05)
@@ -180,8 +180,7 @@ def _action_balance(res, case):
 def test_far_field_waves_conserve_wave_action(fn, omega):
     # In the body frame the flow is steady and the wave action flux is conserved. Read in
     # the windows, where the double-body current is still 3-11 % below U, the waves
-    # carried 0.95 and 0.76 of it (third session); carried to the uniform stream, 1.003 and
-    # 0.984 (measured).
+    # carry 0.95 and 0.76 of it; carried to the uniform stream, 1.003 and 0.984 (measured).
     case = drift_case(omega, fn)
     assert _action_balance(drift_run(case), case) == pytest.approx(1.0, abs=0.05)
 
@@ -233,10 +232,10 @@ def _history_of(omega, fn, periods=None, zone=None):
 @pytest.mark.slow
 def test_damping_zones_keep_tau_0_196_bounded_and_the_comparison_steady():
     # Without zones the upstream corner grows at tau = 0.196 (Fn = 0.14, w0 = 1.2) and the
-    # windows after period 13 are refused as unsettled (after 16 until the sixth session:
-    # the mean potential's data now take G at the outermost panels by one-sided
-    # differences, so the growth reaches the force record sooner); with them every window
-    # from the drift_periods length (19) to 30 periods is within 5 % (docs/drift.md, 9).
+    # windows after period 13 are refused as unsettled (the mean potential's data take G
+    # at the outermost panels by one-sided differences, which carry the growth into the
+    # force record); with them every window from the drift_periods length (19) to 30
+    # periods is within 5 % (docs/drift.md, 9).
     without = dict(_history_of(1.2, 0.14, 26, 0.0))
     assert without[26] is None and without[13] is not None
     with_zones = dict(_history_of(1.2, 0.14, 30))

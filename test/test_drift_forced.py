@@ -113,10 +113,10 @@ def test_forced_sway_in_current_radiates_the_work_done(fn):
     pytest.param(-0.07, marks=pytest.mark.slow), pytest.param(0.035, marks=pytest.mark.slow),
     0.07, pytest.param(0.14, marks=pytest.mark.slow)])
 def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
-    # Until the sixth session 2.9 / 2.8 / 2.4 times the flux at Fn = 0.035 / 0.07 / 0.14:
-    # the mean potential's free-surface data lost G at the waterline (a spurious source
-    # there), and the corner's discretisation leaves a net flux q whose force is rho U q;
-    # both mended (SecondOrderForce, docs/drift.md section 9).  Measured near/far 0.962 /
+    # 2.9 / 2.8 / 2.4 times the flux at Fn = 0.035 / 0.07 / 0.14 if the mean potential's
+    # free-surface data drop G at the waterline (a spurious source there) or keep the
+    # corner's net flux q, whose force is rho U q; SecondOrderForce keeps G one-sided and
+    # takes q off (docs/drift.md section 9).  Measured near/far 0.962 /
     # 0.974 / 0.988 / 0.973 at Fn = -0.07 / 0.035 / 0.07 / 0.14 (gaps 0.001, 0.0007,
     # 0.0008, 0.005 of 1/2 rho g per m^2 of sway).
     near, far, _ = _forced(fn, 0.8, "sway")

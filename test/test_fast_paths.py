@@ -1,4 +1,4 @@
-"""The fast paths of a step agree with the plain formulas they replace (issue 7).
+"""The fast paths of a step agree with the plain formulas they replace.
 
 Folded D1^-1 E against the LU solve, the ring buffer against shifted arrays, the
 pressure operator on the state against HullPressure.pressure, the incident-wave

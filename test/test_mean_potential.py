@@ -1,4 +1,4 @@
-"""The mean second-order potential's boundary-value problem and its force (issue 4).
+"""The mean second-order potential's boundary-value problem and its force.
 
 The mixed solve against a harmonic function known in closed form; the adjoint
 force weights against the solve; the horizontal force against a momentum identity

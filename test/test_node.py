@@ -368,6 +368,23 @@ def test_config_file_matches_the_declared_parameters(context, module, config):
         node.destroy_node()
 
 
+def test_motion_is_advertised_for_a_free_body_only(context):
+    executor = SingleThreadedExecutor(context=context)
+    node = _node(context, executor)
+    probe = _Probe(context, executor)
+    probe.connect()
+    probe.send(5)
+    assert probe.node.count_publishers('motion/pose') == 0
+    assert probe.node.count_publishers('motion/twist') == 0
+    assert node.set_parameters([Parameter('body', value='free')])[0].successful
+    probe.spin_until(lambda: probe.node.count_publishers('motion/pose') == 1
+                     and probe.node.count_publishers('motion/twist') == 1)
+    assert node.set_parameters([Parameter('body', value='fixed')])[0].successful
+    probe.spin_until(lambda: probe.node.count_publishers('motion/pose') == 0
+                     and probe.node.count_publishers('motion/twist') == 0)
+    node.destroy_node()
+
+
 def test_free_body_publishes_its_motion(context):
     from geometry_msgs.msg import PoseStamped, TwistStamped
 
@@ -431,18 +448,46 @@ def test_wave_source_publishes_the_signal_and_the_current_schedule(context):
     source.destroy_node()
 
 
-def test_demo_writes_a_recording_a_figure_and_a_summary(ros_domain_id, tmp_path, capsys):
+def test_readme_quick_start_runs_the_demo_with_no_arguments(ros_domain_id, tmp_path,
+                                                            monkeypatch, capsys):
+    """`./dev demo` and `./dev test` as the README says; the demo by its own code path."""
     from cylinder_hydro.cli import main
 
-    assert main(['demo', '--out', str(tmp_path), '--duration', '6', '--drift-window', '2',
-                 '--domain-id', str(ros_domain_id)]) == 0
+    readme = (REPO / 'README.md').read_text()
+    quick = readme.split('## Quick start', 1)[1].split('```', 2)[1]
+    assert [line.split('#')[0].split() for line in quick.splitlines()[1:] if line.strip()] \
+        == [['./dev', 'demo'], ['./dev', 'test']]
+    dev = (REPO / 'dev').read_text()
+    assert 'exec "$VENV/bin/cylinder-hydro" "$cmd" "$@"' in dev  # ./dev demo = this main
+    assert '"$VENV/bin/python" -m pytest -p no:cacheprovider "$@"' in dev  # ./dev test
+    ignored = subprocess.run(['git', 'check-ignore', '-q', 'out/demo/demo.mcap'], cwd=REPO)
+    assert ignored.returncode == 0, 'the default output folder is not ignored by git'
+
+    monkeypatch.chdir(tmp_path)  # a fresh folder, as a fresh clone's root
+    start = time.monotonic()
+    assert main(['demo']) == 0
+    wall = time.monotonic() - start
     printed = capsys.readouterr().out
+    out = tmp_path / 'out' / 'demo'
+    assert f'writing to {out}' in printed
     rows = dict(re.split(r'\s{2,}', line.strip(), maxsplit=1)
-                for line in printed.splitlines() if line.strip())
-    assert rows['samples'] == '120'
-    assert float(rows['real-time factor']) > 0
-    assert float(rows['Fz amplitude, last 5 s (N)']) > 0
-    assert (tmp_path / 'demo.mcap').is_file() and (tmp_path / 'demo_forces.png').is_file()
-    with open_bag(tmp_path / 'demo.mcap') as bag:
-        assert bag.channel('/wave_force/first_order').message_count == 120
-        assert bag.channel('/wave_elevation').message_count == 120
+                for line in printed.splitlines()[1:] if line.strip())
+    assert rows['samples'] == '600'  # 30 s at 20 samples per second
+    assert (out / 'demo.mcap').is_file() and (out / 'demo_forces.png').is_file()
+    assert rows['its elevation vs the recorded, max (m)'] == '0'  # the answer's own waves
+    with open_bag(out / 'demo.mcap') as bag:
+        eta = [m.log_time_ns for m in bag.messages(['/wave_elevation'])]
+        clock = [(m.log_time_ns, _ns(m.message.clock)) for m in bag.messages(['/clock'])]
+        first = [(m.log_time_ns, _ns(m.message.header.stamp))
+                 for m in bag.messages(['/wave_force/first_order'])]
+        currents = {m.message.data for m in bag.messages(['/current_speed'])}
+    step = round(1e9 / 20)
+    # The sample times t_n = n / rate: on /clock, as log times, and as the wrenches' stamps.
+    assert eta == [n * step for n in range(600)]
+    assert clock == [(t, t) for t in eta]
+    assert first and all(log == stamp for log, stamp in first)
+    assert np.all(np.diff([stamp for _, stamp in first]) == step)
+    assert currents == {0.0, 0.25}  # the current changes during the run
+    print(f'demo wall time {wall:.1f} s')
+
+

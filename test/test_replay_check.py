@@ -77,7 +77,7 @@ def _module_domain():
 
     ``ros_domain_id`` is per test; the live run is shared by the module's tests, so it
     takes a domain of its own, far along the same pid-dependent sequence (1..101,
-    neither 0 nor the session's domain).
+    neither 0 nor the caller's ROS_DOMAIN_ID).
     """
     reserved = {0, int(os.environ.get('ROS_DOMAIN_ID', '0'))}
     step = 60
