@@ -329,6 +329,51 @@ def test_replay_into_a_second_node_gives_the_recorded_outputs(live, ros_domain_i
         assert [m.data for m in b.messages(inputs)] == [m.data for m in a.messages(inputs)]
 
 
+def test_replay_with_clock_gives_a_sim_time_node_the_recorded_time_axis(live, ros_domain_id,
+                                                                      tmp_path):
+    """`replay --clock` publishes the log times on /clock, as `ros2 bag play --clock`."""
+    recorded, _ = live
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    second = tmp_path / 'sim.mcap'
+    with open_bag(recorded) as bag:
+        parameters = {**bag.parameters, 'record_path': str(second), 'use_sim_time': True}
+    node = WaveLoadNode(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in parameters.items()])
+    spinner = _Spinner(node, context)
+    try:
+        with open_bag(recorded) as bag:
+            result = replay(bag, context, as_fast_as_consumed=True, clock=True)
+        assert result.consumed == N and '/clock' in result.not_selected
+    finally:
+        spinner.stop()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+    def times(path, topic):
+        with open_bag(path) as bag:
+            return [(m.log_time_ns, m.message.header.stamp.sec * 10**9
+                     + m.message.header.stamp.nanosec) for m in bag.messages([topic])]
+
+    def log_times(path, topic):
+        with open_bag(path) as bag:
+            return [m.log_time_ns for m in bag.messages([topic])]
+
+    # The live node, without sim time, stamped t0 + n time_step; the second node, on the
+    # replayed clock, stamps and logs every output and sample at the same times.
+    original = times(recorded, '/wave_force/first_order')
+    assert np.all(np.diff([stamp for _, stamp in original]) == round(DT * 1e9))
+    assert times(second, '/wave_force/first_order') == original
+    assert times(second, '/wave_force/drift') == times(recorded, '/wave_force/drift')
+    for topic in ('/wave_elevation', '/clock'):
+        assert log_times(second, topic) == log_times(recorded, topic), topic
+    # A current before the first sample is logged at the clock of its receipt, which the
+    # first sample's /clock may have reached by then; every later one at its sample's time.
+    currents, again = log_times(recorded, '/current_speed'), log_times(second, '/current_speed')
+    assert again[1:] == currents[1:]
+    assert currents[0] <= again[0] <= log_times(recorded, '/wave_elevation')[0]
+
+
 # -- rosbag2 reference bags ---------------------------------------------------------------
 
 
