@@ -13,6 +13,9 @@
   never stalls the node. A subscriber should be reliable with keep-all (or keep-last with
   the number of messages it may fall behind): rclpy's default depth of 10 loses messages
   as soon as its executor is briefly busy.
+- ``/clock`` (`CLOCK_QOS`): the latest time, reliable (which best-effort clock
+  subscriptions, such as rclpy's, also match), so that a source publishing it before
+  each sample loses none.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ CURRENT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 OUTPUT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 SUBSCRIBER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 """What a subscriber to the node's outputs should use (reliable, keep-all)."""
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def declare_parameters(node: Node, floats: dict, integers: dict, strings: dict,
