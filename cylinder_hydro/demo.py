@@ -184,7 +184,8 @@ def linear_answer(components, schedule, t, length: float = 1.0, **physics):
     """Return the linear force [Fx, Fz] (N) of a restrained cylinder at times t (s).
 
     Sum over the components of Re[X(w0, U) a exp(i (w t + p))], X the offline exciting
-    force (N/m per m) at the component's intrinsic frequency w0 and the current U of
+    force (N/m per m, the frequency-domain path, :mod:`cylinder_hydro.frequency_domain`)
+    at the component's intrinsic frequency w0 and the current U of
     each segment of ``schedule``, w its encounter frequency there; also the elevation
     (m) this sum stands for, to compare with the recorded one.
 
@@ -206,8 +207,8 @@ def linear_answer(components, schedule, t, length: float = 1.0, **physics):
     (np.ndarray of shape (n, 2), np.ndarray of shape (n,))
         The force (N) and the elevation (m).
     """
-    from .coefficients import Case, exciting_force
-    from .sweep import run_all
+    from .coefficients import Case
+    from .frequency_domain import solve_frequency_domain
     from .wave_signals import encounter_frequency
 
     radius, g = physics.get("radius", 1.0), physics.get("g", 9.81)
@@ -215,7 +216,8 @@ def linear_answer(components, schedule, t, length: float = 1.0, **physics):
     cases = [Case.nondimensional(c.w0 * np.sqrt(radius / g), u / np.sqrt(g * radius),
                                  radius=radius, g=g, rho=physics.get("rho", 1025.0))
              for u in speeds for c in components]
-    X = np.array(run_all(exciting_force, cases, jobs=0, progress=False))
+    # The harmonic solve: no run, no fit, a few hundredths of a second a case.
+    X = np.array([solve_frequency_domain(c).exciting for c in cases])
     X = X.reshape(len(speeds), len(components), 2)
     u_t = np.asarray(schedule.speed(t), float)
     force, eta = np.zeros((len(t), 2)), np.zeros(len(t))

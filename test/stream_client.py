@@ -54,7 +54,9 @@ def main():
     qos = ELEVATION_QOS if args.publisher_depth == 0 else QoSProfile(
         depth=args.publisher_depth, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(Float64, 'wave_elevation', qos)
-    heard = {'first': [], 'first_times': [], 'drift': [], 'diagnostics': []}
+    # A sample is answered by its wrench or, before the estimate is ready, by a diagnostics
+    # status that withholds it.
+    heard = {'first': [], 'first_times': [], 'drift': [], 'diagnostics': [], 'withheld': 0}
     lock = threading.Lock()
 
     def collect(key, convert):
@@ -79,8 +81,14 @@ def main():
     node.create_subscription(WrenchStamped, 'wave_force/first_order', first, SUBSCRIBER_QOS)
     node.create_subscription(WrenchStamped, 'wave_force/drift', collect('drift', force),
                              SUBSCRIBER_QOS)
-    node.create_subscription(DiagnosticArray, 'diagnostics',
-                             collect('diagnostics', diagnostics), SUBSCRIBER_QOS)
+    def on_diagnostics(msg):
+        statuses = diagnostics(msg)
+        with lock:
+            heard['diagnostics'].append(statuses)
+            heard['withheld'] += sum(s['values'].get('first_order') == 'withheld'
+                                     for s in statuses)
+
+    node.create_subscription(DiagnosticArray, 'diagnostics', on_diagnostics, SUBSCRIBER_QOS)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = threading.Thread(target=lambda: _spin(executor, done), daemon=True)
@@ -96,7 +104,7 @@ def main():
         if args.mode == 'lockstep':
             while not stop.is_set():
                 with lock:
-                    if len(heard['first']) >= sent:
+                    if len(heard['first']) + heard['withheld'] >= sent:
                         break
                 time.sleep(0.0005)
         elif args.mode == 'rate':
@@ -115,10 +123,10 @@ def main():
     end = time.monotonic() + args.linger
     while time.monotonic() < end:  # until nothing more comes for --linger s
         with lock:
-            count = len(heard['first']) + len(heard['drift'])
+            count = len(heard['first']) + len(heard['drift']) + heard['withheld']
         time.sleep(0.2)
         with lock:
-            if len(heard['first']) + len(heard['drift']) != count:
+            if len(heard['first']) + len(heard['drift']) + heard['withheld'] != count:
                 end = time.monotonic() + args.linger
     done.set()
     spinner.join()

@@ -128,7 +128,8 @@ def _recorded(path: Path) -> dict:
 def _assert_every_sample_answered(recorded: dict, heard: dict, samples: int) -> None:
     assert recorded['eta'] == [elevation(n) for n in range(samples)]  # each once, in order
     assert recorded['lost'] == []
-    assert len(heard['first']) == samples
+    assert len(heard['first']) + heard['withheld'] == samples  # one answer per sample
+    assert 0 < len(heard['first']) == len(recorded['check'].first_steps)
     assert recorded['first'] == heard['first']
     assert recorded['drift'] == heard['drift'] and len(heard['drift']) > 0
     check = recorded['check']
@@ -190,7 +191,9 @@ def _stream_and_stop(run: _Run, rng: random.Random, sig: int) -> tuple[dict, flo
     """Stream at RATE_HZ, send the node ``sig`` at a random moment; return what was heard."""
     run.start_client('--samples', '1000000', '--mode', 'rate', '--rate', str(RATE_HZ),
                      '--linger', '1')
-    time.sleep(rng.uniform(1.0, 3.0))
+    # The estimate is ready (wrenches published) after about 2 s of this stream: the
+    # 6 s identification window and the 2-period ramp at 20 samples a second of sample time.
+    time.sleep(rng.uniform(3.0, 5.0))
     stopped_at = time.monotonic()
     run.node.send_signal(sig)
     status = run.node.wait(timeout=30)
@@ -248,8 +251,9 @@ def test_a_killed_node_loses_at_most_the_flush_interval_and_recover_repairs(runs
         result = recover_bag(run.record, fixed)
         _assert_standard_readers_open(fixed, result.messages)
         recorded = _recorded(fixed)
-        stepped = len(recorded['first'])
-        assert recorded['eta'] == [elevation(n) for n in range(stepped)]  # whole samples
+        assert recorded['eta'] == [elevation(n) for n in range(len(recorded['eta']))]
+        stepped = len(recorded['first'])  # whole samples: each with its wrench, once ready
+        assert 0 < stepped == len(recorded['check'].first_steps)
         assert recorded['first'] == heard['first'][:stepped]
         assert recorded['drift'] == heard['drift'][:len(recorded['drift'])]
         check = recorded['check']

@@ -63,6 +63,7 @@ NODE_TOPICS = {
     '/motion/pose': 'geometry_msgs/msg/PoseStamped',
     '/motion/twist': 'geometry_msgs/msg/TwistStamped',
     '/clock': 'rosgraph_msgs/msg/Clock',
+    '/wave_elevation/lost': 'std_msgs/msg/UInt64',  # recording only: marks of lost samples
 }
 OUTPUT_TOPICS = ('/wave_force/first_order', '/wave_force/drift', '/motion/pose',
                  '/motion/twist')
@@ -172,6 +173,7 @@ def test_live_recording_reads_back_with_rosbags(live):
     assert counts['/wave_elevation'] == N
     assert counts['/current_speed'] == len(CURRENTS)
     assert counts['/clock'] == N
+    assert counts['/wave_elevation/lost'] == 0
     # No wrench or motion while the wave is identified and the model starts.
     assert 0 < counts['/wave_force/first_order'] == len(heard['first']) < N
     assert counts['/motion/pose'] == counts['/motion/twist'] == len(heard['first'])
