@@ -112,7 +112,7 @@ class _NodeStepper:
             parameter_overrides=[Parameter(k, value=v) for k, v in values.items()
                                  if k in DECLARED],
         )
-        self.samples = self.drifts = 0
+        self.samples = self.wrenches = self.drifts = 0
 
     def step(self, eta: float, current: float):
         if self.samples == 0:
@@ -121,6 +121,7 @@ class _NodeStepper:
         self.node._on_sample(self._float64(data=eta),
                              {"publication_sequence_number": self.samples})
         out = self.node.last_output
+        self.wrenches += out.diagnostics.ready  # published once the estimate is ready
         self.drifts += out.drift is not None
         return out
 
@@ -131,13 +132,13 @@ class _NodeStepper:
         rclpy.shutdown(context=self.context)
 
 
-def count_recording(path: str, samples: int, drifts: int) -> RecordingCount:
+def count_recording(path: str, samples: int, wrenches: int, drifts: int) -> RecordingCount:
     """Count a soak recording's messages against those produced; see `RecordingCount`."""
     import os
 
     from .recording import open_bag
 
-    produced = {"/wave_elevation": samples, "/wave_force/first_order": samples,
+    produced = {"/wave_elevation": samples, "/wave_force/first_order": wrenches,
                 "/wave_force/drift": drifts, "/wave_elevation/lost": 0}
     with open_bag(path) as bag:
         recorded = {c.topic: c.message_count for c in bag.channels}
@@ -202,7 +203,7 @@ def run(steps: int = 100_000, reports: int = 20, rate: float = 20.0, progress=No
         est.close()
     if record is None:
         return out, None
-    return out, count_recording(record, est.samples, est.drifts)
+    return out, count_recording(record, est.samples, est.wrenches, est.drifts)
 
 
 def main(args) -> int:
