@@ -13,7 +13,9 @@ wave_load_node:
     frame_id: base_link
     drift_window: 60.0            # s
     record_path: ''               # empty: no recording; *.mcap file or bag directory
-    current_resolution: 0.01      # m/s
+    current_resolution: 0.01      # m/s; models for multiples of it; WARN beyond it
+    current_time_constant: 2.0    # s, low-pass of the measured current; 0 = unfiltered
+    current_hysteresis: 0.75      # x current_resolution the filtered current moves to retarget
     fs_condition: second-order    # nk | linear | second-order
     identification_window: 20.0   # s
     identification_interval: 1.0  # s between refits of the regular-wave identification

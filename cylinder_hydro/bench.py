@@ -217,7 +217,8 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
     for name, config, est, _, times, outs in runs:
         timed = np.concatenate(times)
         med = float(np.median(timed))
-        out[name] = {"panels": est._active.model.grid.size if est._active is not None else 0,
+        active = est._pool.active
+        out[name] = {"panels": active.model.grid.size if active is not None else 0,
                      "median_us": med * 1e6, "p99_us": float(np.percentile(timed, 99)) * 1e6,
                      "max_us": float(timed.max()) * 1e6,
                      "realtime_factor": config.time_step / med,
@@ -242,7 +243,7 @@ def node_switch(body: str = "fixed", before: int = 600, after: int = 1200) -> di
     eta = _node_elevation(config, n, 0.0)  # the sea does not change, the current does
     builds = []
     with WaveLoadEstimator(config) as est:
-        build = est._build
+        build = est._pool._build
 
         def timed_build(key):
             t0 = time.perf_counter()
@@ -251,7 +252,7 @@ def node_switch(body: str = "fixed", before: int = 600, after: int = 1200) -> di
             finally:
                 builds.append((key, time.perf_counter() - t0))
 
-        est._build = timed_build
+        est._pool._build = timed_build
         times, outs = _node_run(est, eta, currents)
     span = [i for i in range(before, n)
             if outs[i].diagnostics.switching or outs[i].diagnostics.model_current != _NODE_U]

@@ -61,7 +61,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections import OrderedDict, deque
+from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
@@ -69,9 +69,11 @@ from typing import Any
 import numpy as np
 
 from .coefficients import Case, ramp, solve_case
+from .current_filter import CurrentFilter, check_filter
 from .drift import SecondOrderForce
 from .geometry import GridSpec, Hull
 from .model import ModelSpec, TimeDomainModel, check_damping_zone
+from .model_pool import ModelPool
 from .motions import CrankNicolson, EquationsOfMotion
 from .wave_analysis import (
     RegularWaveEstimator,
@@ -134,8 +136,14 @@ class EstimatorConfig:
     fs_condition : str
         Free-surface condition, one of "nk", "linear", "second-order".
     current_resolution : float
-        Currents are rounded to a multiple of this (m/s), > 0, before a model is
-        chosen: a smaller change does not build a new model.
+        Models are built for multiples of this current (m/s), > 0: the target current
+        is the filtered current rounded to it (:mod:`cylinder_hydro.current_filter`).
+    current_time_constant : float
+        Time constant (s), >= 0, of the first-order low-pass filter of the measured
+        current that models are chosen by; 0 takes every sample unfiltered.
+    current_hysteresis : float
+        The target current changes when the filtered current is more than this times
+        ``current_resolution`` away from it, in [0.5, 1) (0.5: plain rounding).
     identification_window : float
         Sliding window of the wave identification (s); at least 8 samples, and
         2 periods of a given ``wave_frequency``.
@@ -184,6 +192,8 @@ class EstimatorConfig:
     drift_window: float = 60.0
     fs_condition: str = "second-order"
     current_resolution: float = 0.01
+    current_time_constant: float = 2.0
+    current_hysteresis: float = 0.75
     identification_window: float = 20.0
     max_components: int = 1
     frequency_tolerance: float = 0.05
@@ -228,6 +238,7 @@ class EstimatorConfig:
                 f"{_MIN_STEPS_PER_PERIOD} samples of {self.time_step} s"
             )
         check_damping_zone(self.damping_zone, self.grid)
+        check_filter(self.current_time_constant, self.current_hysteresis)
         if self.identification_interval > self.identification_window:
             raise ValueError(
                 f"identification_interval = {self.identification_interval} s exceeds "
@@ -320,17 +331,28 @@ class Diagnostics:
     latency : float
         Wall time of the step (s).
     current : float
-        Current speed used for this step (m/s), after validation.
+        Measured current (m/s) of this step after validation (held, when refused).
+    filtered_current : float
+        The validated current low-pass filtered (m/s), ``current_time_constant``.
+    target_current : float
+        Current (m/s) a model is wanted for: the filtered one rounded to
+        ``current_resolution``, with ``current_hysteresis``.
     tau : float
-        U w / g of the used current and the tuning frequency (0 without one).
+        U w / g of the target current and the tuning frequency (0 without one).
     wave : tuple of SpectralComponent
         The incident wave the model was forced with (empty before identification).
     tuning_frequency : float
         Encounter frequency (rad/s) the stepped model is tuned to (0 without model).
     model_current : float
-        Current (m/s) of the model whose force is output (nan without one).
+        Current (m/s) of the model whose force is output (nan without one); a warning
+        says so while it differs from ``filtered_current`` by more than
+        ``current_resolution``.
     switching : bool
         A new model is being built, warmed up or blended in.
+    builds : int
+        Models submitted to the build worker since the start.
+    cache_hits : int
+        Changes of the target to a model already built or being built (no build).
     ready : bool
         The output force comes from a model forced by an identified wave past its ramp.
     wave_age : float
@@ -346,11 +368,15 @@ class Diagnostics:
 
     latency: float
     current: float
+    filtered_current: float
+    target_current: float
     tau: float
     wave: tuple[SpectralComponent, ...]
     tuning_frequency: float
     model_current: float
     switching: bool
+    builds: int
+    cache_hits: int
     ready: bool
     wave_age: float
     warnings: tuple[str, ...]
@@ -388,8 +414,39 @@ class StepOutput:
     diagnostics: Diagnostics
 
 
+@dataclass(frozen=True)
+class _Built:
+    """What the worker builds for a model key; never stepped itself (slots copy its state).
+
+    Attributes
+    ----------
+    model : TimeDomainModel
+        Assembled and factorised.
+    eom : EquationsOfMotion or None
+        Eq. (12) with the fitted added mass and damping (free body), else None.
+    second_order : SecondOrderForce
+        Its operators, built on ``model``.
+    """
+
+    model: TimeDomainModel
+    eom: EquationsOfMotion | None
+    second_order: SecondOrderForce
+
+
+def _own_state(model: TimeDomainModel) -> TimeDomainModel:
+    """Return a copy of ``model`` sharing its matrices and D1 factors, with its own state."""
+    mine = copy.copy(model)
+    mine.stepper = copy.copy(model.stepper)
+    mine.stepper.reset()  # new state arrays, shared factors
+    return mine
+
+
 class _Slot:
     """One model being stepped: its ramp, forcing buffer, second-order force and motion.
+
+    Made from a `_Built` on the stepping thread at the sample a model is taken into use:
+    the slot copies only state (a few arrays of the panel count), so this costs well below
+    a sample period (`cylinder-hydro bench`, node switch).
 
     A free body steps two copies of the model (same matrices and factorisation): the
     restrained one gives the exciting force that drives eq. (12) (Crank-Nicolson), the
@@ -397,24 +454,20 @@ class _Slot:
     diffracted + radiated, as the second pass of :func:`cylinder_hydro.motions.coupled_run`.
     """
 
-    def __init__(self, key, model: TimeDomainModel, ramp_s: float,
-                 eom: EquationsOfMotion | None = None):
+    def __init__(self, key, built: _Built, ramp_s: float):
         self.key = key
-        self.model = model
-        model.stepper.reset()
+        self.model = model = _own_state(built.model)
         self.ramp_s = ramp_s
         self.steps = 0
         self.forced_steps = 0  # steps with the incident wave, the ramp's clock
         self.forcing = np.zeros(model.grid.size)
         self.coupled = None
         self.integrator = None
-        if eom is not None:
-            self.coupled = copy.copy(model)
-            self.coupled.stepper = copy.copy(model.stepper)
-            self.coupled.stepper.reset()  # new state arrays, shared D1 factors
-            self.integrator = CrankNicolson(eom, model.spec.dt)
-        total = self.coupled if self.coupled is not None else model
-        self.second_order = SecondOrderForce(total)
+        if built.eom is not None:
+            self.coupled = _own_state(built.model)
+            self.integrator = CrankNicolson(built.eom, model.spec.dt)
+        self.second_order = copy.copy(built.second_order)  # its operators, shared
+        self.second_order.model = self.coupled if self.coupled is not None else model
         self.X, self.X_dot = np.zeros(2), np.zeros(2)
         self._wave_source = None
         self._wave = None
@@ -512,18 +565,15 @@ class WaveLoadEstimator:
         dt = config.time_step
         # Samples a worker's result waits before use (module docstring, Reproducibility).
         self._delay_steps = 0 if block_on_build else round(config.build_delay / dt)
-        self._ready_at: dict[tuple[float, float], int] = {}  # model key -> first sample of use
         self._fit_ready_at = 0
         self._n = 0
         self._eta = 0.0
         self._current: float | None = None
-        self._builder = ThreadPoolExecutor(1, thread_name_prefix="wave-load-model")
+        self._filter = CurrentFilter(dt, config.current_time_constant,
+                                     config.current_resolution, config.current_hysteresis)
         self._fitter = ThreadPoolExecutor(1, thread_name_prefix="wave-load-fit")
-        self._models: OrderedDict[tuple[float, float], Future] = OrderedDict()
-        self._active: _Slot | None = None
-        self._pending_key: tuple[float, float] | None = None
-        self._pending: _Slot | None = None
-        self._failed: dict[tuple[float, float], str] = {}
+        self._pool = ModelPool(self._build, self._make_slot, self._delay_steps, _CACHE_SIZE,
+                               _SETTLE_PERIODS, _BLEND_PERIODS)
         w = config.wave_frequency
         if config.max_components == 1:
             self._regular = RegularWaveEstimator(
@@ -745,13 +795,31 @@ class WaveLoadEstimator:
 
     def _valid_current(self, U: float, tones, w_tune, errors: list[str],
                        warnings: list[str]) -> float:
-        """Return the current to use (m/s), rounded to the resolution; see docs/robustness.md.
+        """Return the target current of the models (m/s); see docs/robustness.md.
 
+        The measured current is validated (held when refused, `_current`), filtered and
+        rounded with hysteresis (:class:`~cylinder_hydro.current_filter.CurrentFilter`).
         Checked against the identified or given frequencies, or, before any, against the
-        longest wave the identification can report.
+        longest wave the identification can report; the target, too (rounding can
+        carry it past tau = 1/4).
         """
         frequencies = [c.frequency for c in tones] + ([w_tune] if w_tune else [])
         frequencies = frequencies or [self._w_longest]
+        measured = self._measured_current(U, frequencies, errors, warnings)
+        filt = self._filter
+        target = filt.update(measured)
+        if self._current_problem(target, frequencies) is not None:
+            # Filtered over currents valid for other waves: restart at the valid measured
+            # one, rounded towards zero if rounding carried it past the limit.
+            filt.reset(measured)
+            if self._current_problem(filt.target, frequencies) is not None:
+                filt.truncate()
+            target = filt.target
+        return target
+
+    def _measured_current(self, U: float, frequencies: list[float], errors: list[str],
+                          warnings: list[str]) -> float:
+        """Return the validated measured current (m/s), held when refused."""
         held = 0.0 if self._current is None else self._current
         if held != 0.0 and self._current_problem(held, frequencies) is not None:
             errors.append(f"current held {held} m/s is invalid for the identified wave: "
@@ -760,10 +828,8 @@ class WaveLoadEstimator:
         if not math.isfinite(U):
             errors.append(f"current not finite ({U}): holding {held} m/s")
             return held
-        res = self.config.current_resolution
+        key = U
         problem = self._current_problem(U, frequencies)
-        key = round(U / res) * res if problem is None else math.nan
-        problem = problem or self._current_problem(key, frequencies)
         if problem is not None:
             errors.append(f"current {U:.6g} m/s rejected ({problem}): holding {held} m/s")
             return held
@@ -794,75 +860,26 @@ class WaveLoadEstimator:
             damping_zone=cfg.damping_zone,
         )
 
-    def _build(self, key: tuple[float, float]):
-        """Assemble the model of ``key``; for a free body also its eq. (12) (worker thread)."""
+    def _build(self, key: tuple[float, float]) -> _Built:
+        """Assemble the model of ``key``, its second-order force, a free body's eq. (12).
+
+        Runs in the worker thread.
+        """
         model = TimeDomainModel(self._spec(key))
-        if self.config.body == "fixed":
-            return model, None
-        cfg, spec = self.config, model.spec
-        w0 = intrinsic_frequency(np.array([key[1]]), key[0], cfg.gravity, cfg.fs_condition)
-        case = Case(omega0=float(w0[0]), current=key[0], hull=spec.hull,
-                    fs_condition=cfg.fs_condition, rho=cfg.density, g=cfg.gravity,
-                    grid=cfg.grid)
-        # solve_case runs at its own step, 1/50 of the period, on a model of its own.
-        return model, EquationsOfMotion.from_coefficients(solve_case(case), model)
+        eom = None
+        if self.config.body == "free":
+            cfg, spec = self.config, model.spec
+            w0 = intrinsic_frequency(np.array([key[1]]), key[0], cfg.gravity, cfg.fs_condition)
+            case = Case(omega0=float(w0[0]), current=key[0], hull=spec.hull,
+                        fs_condition=cfg.fs_condition, rho=cfg.density, g=cfg.gravity,
+                        grid=cfg.grid)
+            # solve_case runs at its own step, 1/50 of the period, on a model of its own.
+            eom = EquationsOfMotion.from_coefficients(solve_case(case), model)
+        return _Built(model, eom, SecondOrderForce(model))
 
-    def _target(self, U: float, w_peak: float) -> tuple[float, float]:
-        """Return the model key for current U and peak frequency w_peak, reusing close tunings."""
-        tol = self.config.frequency_tolerance
-        candidates = [k for k in self._models if k[0] == U and k not in self._failed]
-        for slot in (self._pending, self._active):
-            if slot is not None and slot.key[0] == U:
-                candidates.insert(0, slot.key)
-        if self._pending_key is not None and self._pending_key[0] == U:
-            candidates.insert(0, self._pending_key)
-        for key in candidates:
-            if abs(w_peak - key[1]) <= tol * key[1]:
-                return key
-        return (U, w_peak)
-
-    def _model_future(self, key) -> Future:
-        fut = self._models.get(key)
-        if fut is None:
-            fut = self._builder.submit(self._build, key)
-            self._models[key] = fut
-            self._ready_at[key] = self._n + self._delay_steps
-            in_use = {self._pending_key, self._active.key if self._active else None, key}
-            while len(self._models) > _CACHE_SIZE:
-                old = next((k for k in self._models if k not in in_use), None)
-                if old is None:
-                    break
-                del self._models[old], self._ready_at[old]
-        self._models.move_to_end(key)
-        return fut
-
-    def _update_models(self, target, warnings: list[str]) -> None:
-        active = self._active
-        if target in self._failed:
-            warnings.append(f"no model for U = {target[0]} m/s: {self._failed[target]}")
-            return
-        if active is not None and active.key == target:
-            self._pending_key, self._pending = None, None
-            return
-        if self._pending_key != target:
-            self._pending_key, self._pending = target, None
-        if self._pending is not None:
-            return
-        fut = self._model_future(target)
-        if self._n < self._ready_at[target]:
-            return  # not before its sample, done or not: outputs independent of timing
-        try:
-            model, eom = fut.result()
-        except ValueError as error:
-            self._failed[target] = str(error)
-            del self._models[target], self._ready_at[target]
-            self._pending_key = None
-            warnings.append(f"model for U = {target[0]} m/s, w = {target[1]:.4g} rad/s: {error}")
-            return
-        ramp_s = self.config.ramp_periods * 2 * math.pi / target[1]
-        self._pending = _Slot(target, model, ramp_s, eom)
-        if active is None:
-            self._active, self._pending, self._pending_key = self._pending, None, None
+    def _make_slot(self, key: tuple[float, float], built: _Built) -> _Slot:
+        """Take a built model into use: a slot of its own state (stepping thread, cheap)."""
+        return _Slot(key, built, self.config.ramp_periods * 2 * math.pi / key[1])
 
     # -- stepping ---------------------------------------------------------------------
 
@@ -899,12 +916,13 @@ class WaveLoadEstimator:
         w_peak = self._peak_frequency(tones)
         U = self._valid_current(float(current), tones, w_peak, errors, warnings)
         tones = self._within_breaking(tones, U, errors)
+        pool = self._pool
         if w_peak is not None:
-            self._update_models(self._target(U, w_peak), warnings)
+            pool.update(pool.key_for(U, w_peak, cfg.frequency_tolerance), self._n, warnings)
 
         force, second, model_current, tuning, ready = _ZERO, None, math.nan, 0.0, False
         age, X, X_dot = 0.0, _ZERO, _ZERO
-        active, pending = self._active, self._pending
+        active, pending = pool.active, pool.pending
         if active is not None:
             wave = active.wave(tones, cfg) if tones else None
             if tones and active.dropped:
@@ -920,10 +938,7 @@ class WaveLoadEstimator:
         if pending is not None:
             wave = pending.wave(tones, cfg) if tones else None
             f_new, s_new = pending.step(wave, t)
-            period = 2 * math.pi / pending.key[1]
-            settle = pending.ramp_s + _SETTLE_PERIODS * period
-            weight = (pending.age - settle) / (_BLEND_PERIODS * period)
-            weight = min(max(weight, 0.0), 1.0)
+            weight = pool.blend_weight(pending)
             if weight > 0.0:
                 force = (1.0 - weight) * force + weight * f_new
                 X = (1.0 - weight) * X + weight * pending.X
@@ -931,7 +946,7 @@ class WaveLoadEstimator:
                 if second is not None and s_new is not None:
                     second = (1.0 - weight) * second + weight * s_new
             if weight >= 1.0:
-                self._active, self._pending, self._pending_key = pending, None, None
+                pool.promote()
                 model_current, tuning = pending.key
                 age = pending.age
         if second is not None and not finite_pair(second):
@@ -949,15 +964,25 @@ class WaveLoadEstimator:
             w_peak if w_peak is not None else self._w_longest, U
         )
         self._n += 1
+        filtered = self._filter.value
+        if abs(model_current - filtered) > cfg.current_resolution * (1 + 1e-9):
+            warnings.append(
+                f"model current {model_current:.6g} m/s differs from the filtered current "
+                f"{filtered:.6g} m/s by more than current_resolution = "
+                f"{cfg.current_resolution} m/s" + (": switching" if pool.switching else ""))
         tau = U * tuning / cfg.gravity
         diagnostics = Diagnostics(
             latency=time.perf_counter() - start,
-            current=U,
+            current=self._current if self._current is not None else 0.0,
+            filtered_current=filtered,
+            target_current=U,
             tau=tau,
             wave=tones,
             tuning_frequency=tuning,
             model_current=model_current,
-            switching=self._pending_key is not None,
+            switching=pool.switching,
+            builds=pool.builds,
+            cache_hits=pool.cache_hits,
             ready=bool(ready),
             wave_age=age,
             warnings=tuple(errors + warnings),
@@ -991,10 +1016,9 @@ class WaveLoadEstimator:
         """
         start = time.perf_counter()
         futures = []
-        key = self._pending_key
-        if key is not None and self._pending is None and key in self._models \
-                and self._n >= self._ready_at[key]:
-            futures.append(self._models[key])
+        due = self._pool.due(self._n)
+        if due is not None:
+            futures.append(due)
         job = getattr(self, "_fit_job", None)
         if job is not None and self._n >= self._fit_ready_at:
             futures.append(job)
@@ -1004,7 +1028,7 @@ class WaveLoadEstimator:
 
     def close(self) -> None:
         """Stop the worker threads; pending builds and fits are dropped."""
-        self._builder.shutdown(wait=False, cancel_futures=True)
+        self._pool.close()
         self._fitter.shutdown(wait=False, cancel_futures=True)
 
     def __enter__(self) -> WaveLoadEstimator:

@@ -46,7 +46,7 @@ needs_ref_bags = pytest.mark.skipif(
 )
 
 W, DT = 4.0, 0.05  # wave frequency (rad/s), time step (s): 31 steps per period
-N = 450  # elevation samples of the live run
+N = 900  # elevation samples of the live run: the switch to the filtered current ends in it
 SWITCH = 200  # the sample from which the second current applies
 CURRENTS = (0.05, 0.15)  # m/s, before and from SWITCH: a new model mid-run
 LIVE_PARAMETERS = {

@@ -73,7 +73,16 @@ FLOAT_PARAMETERS = {
     ),
     "drift_window": (60.0, 0.1, 1e5, "averaging window of the drift force (s)"),
     "current_resolution": (
-        0.01, 1e-6, 1.0, "currents are rounded to this (m/s) before a model is chosen"
+        0.01, 1e-6, 1.0, "models are built for multiples of this current (m/s); WARN while"
+        " the model's current is further than this from the filtered current"
+    ),
+    "current_time_constant": (
+        2.0, 0.0, 600.0, "time constant (s) of the low-pass filter of the measured current"
+        " that models follow; 0 = unfiltered"
+    ),
+    "current_hysteresis": (
+        0.75, 0.5, 0.99, "the model current changes when the filtered current is more than"
+        " this times current_resolution from it (0.5 = plain rounding)"
     ),
     "identification_window": (20.0, 0.1, 1e4, "sliding window of the wave identification (s)"),
     "identification_interval": (
@@ -312,10 +321,14 @@ class WaveLoadNode(Node):
             "latency median (ms)": 1e3 * statistics.median(recent),
             "latency max (ms)": 1e3 * max(recent),
             "current (m/s)": d.current,
+            "filtered current (m/s)": d.filtered_current,
+            "target current (m/s)": d.target_current,
             "tau": d.tau,
             "tuning frequency (rad/s)": d.tuning_frequency,
             "model current (m/s)": d.model_current,
             "switching model": d.switching,
+            "model builds": d.builds,
+            "model cache hits": d.cache_hits,
             "ready": d.ready,
             "samples": self.samples,
         }

@@ -1,0 +1,243 @@
+"""The models of a `WaveLoadEstimator`: a cache, a bounded build queue and the switch.
+
+A model is keyed by (U, w): current (m/s, a multiple of the resolution) and tuning
+frequency (rad/s). Building one (assembly, factorisation, for a free body the fit of its
+added mass and damping, and the second-order force's operators) takes 0.2-1 s, many
+samples, so it runs in one worker thread while the model in use keeps stepping.
+
+Builds. At most one build is in flight: asked for at sample n, it has the samples up to
+n + ``delay_steps`` (its *ready* sample), and the model is used from there on, waited for
+there if the worker is late; it is never used earlier, even when done, so the outputs
+are a function of the samples alone (``cylinder-hydro check`` recomputes a recording).
+A target asked for while a build is in flight is queued; a newer target replaces the
+queued one (never the running build), and the queued one is submitted at the ready
+sample of the running one. While a pending slot warms up (below), builds wait in the
+queue too, until its blend starts. The worker therefore never holds more than one job,
+and a current that keeps changing costs at most one build per ``delay_steps`` samples
+and, while switching, about one per switch. Built
+models are cached (the last ``cache_size``, those in use kept), so a current returning to
+a value costs no build (a *cache hit*).
+
+Switch. A *slot* is a model being stepped (its state, ramp, motion), made from a built
+model by ``make_slot`` on the stepping thread: it shares the built model's matrices and
+factors and owns its state, so making one is cheap (no assembly, no factorisation). The
+pool steps at most two slots: the *active* one, whose force is output, and a *pending*
+one, which starts from rest, ramps the wave in, settles and is then blended into the
+output (:meth:`blend_weight`), after which it becomes the active one. A pending slot
+runs to the end of its blend; only a target that returns to the active model's current
+drops it. A new pending slot takes the target's model if it is ready, else the ready
+model of the same tuning nearest to the target and nearer than the active one, so a
+ramp is followed in steps rather than never.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any
+
+Key = tuple[float, float]
+
+
+class ModelPool:
+    """Cache of built models, one build in flight, the active and the pending slot.
+
+    Parameters
+    ----------
+    build : callable
+        ``build(key)`` returns the built model of ``key`` (run in the worker thread);
+        ValueError when no model exists for it.
+    make_slot : callable
+        ``make_slot(key, built)`` returns a slot to step (on the stepping thread, cheap).
+        A slot has ``key``, ``age`` (s forced), ``ramp_s`` (s).
+    delay_steps : int
+        Samples a build is given before its model is used (>= 0).
+    cache_size : int
+        Built models kept (>= 2).
+    settle_periods, blend_periods : float
+        Periods of the tuning frequency a pending slot runs after its ramp before it is
+        blended in, and over which it is blended.
+    """
+
+    def __init__(self, build: Callable[[Key], Any], make_slot: Callable[[Key, Any], Any],
+                 delay_steps: int, cache_size: int, settle_periods: float,
+                 blend_periods: float):
+        self._build = build
+        self._make_slot = make_slot
+        self._delay = int(delay_steps)
+        self._cache_size = cache_size
+        self._settle, self._blend = settle_periods, blend_periods
+        self._executor = ThreadPoolExecutor(1, thread_name_prefix="wave-load-model")
+        self._models: OrderedDict[Key, Future] = OrderedDict()
+        self._ready_at: dict[Key, int] = {}  # first sample a key's model may be used
+        self._in_flight: Key | None = None
+        self._queued: Key | None = None
+        self._target: Key | None = None
+        self.failed: dict[Key, str] = {}
+        self.active = None
+        self.pending = None
+        self.builds = 0  # builds submitted
+        self.cache_hits = 0  # target changes to a model already built or being built
+
+    # -- keys -------------------------------------------------------------------------
+
+    def key_for(self, U: float, w_peak: float, tolerance: float) -> Key:
+        """Return the key for current U (m/s) and peak w_peak (rad/s), reusing close tunings.
+
+        A tuning frequency w of a model in use, pending or cached for U is kept while
+        |w_peak - w| <= tolerance w.
+        """
+        candidates = [k for k in self._models if k[0] == U and k not in self.failed]
+        for slot in (self.pending, self.active):
+            if slot is not None and slot.key[0] == U:
+                candidates.insert(0, slot.key)
+        for key in candidates:
+            if abs(w_peak - key[1]) <= tolerance * key[1]:
+                return key
+        return (U, w_peak)
+
+    @property
+    def target(self) -> Key | None:
+        """The key last asked for (None before)."""
+        return self._target
+
+    @property
+    def switching(self) -> bool:
+        """Whether the target is not the active model (being built, warmed up or blended)."""
+        return self._target is not None and (
+            self.active is None or self.active.key != self._target)
+
+    # -- builds -----------------------------------------------------------------------
+
+    def _submit(self, key: Key, n: int) -> None:
+        self._models[key] = self._executor.submit(self._build, key)
+        self._ready_at[key] = n + self._delay
+        self._in_flight = key
+        self.builds += 1
+        in_use = {key, *(s.key for s in (self.active, self.pending) if s is not None)}
+        for old in [k for k in self._models if k not in in_use]:
+            if len(self._models) <= self._cache_size:
+                break
+            del self._models[old], self._ready_at[old]
+
+    def _schedule(self, target: Key, n: int) -> None:
+        """Ask for the target's model: cached, queued, or submitted when the worker is free."""
+        flight = self._in_flight
+        if flight is not None and n >= self._ready_at.get(flight, n):
+            self._in_flight = None  # its samples are over: the next build may start
+        if target != self._target:
+            self._target = target
+            if self._built_or_active(target):
+                self.cache_hits += 1
+        if self._built_or_active(target):
+            self._queued = None  # the target needs no build: a queued one is not wanted
+            if target in self._models:
+                self._models.move_to_end(target)
+        else:
+            self._queued = target  # replaces an older queued target
+        if self._queued is not None and self._in_flight is None and self._may_build():
+            if flight is not None and flight in self._models:
+                self._models[flight].exception()  # one job at a time: wait if it is late
+            key, self._queued = self._queued, None
+            self._submit(key, n)
+
+    def _built_or_active(self, key: Key) -> bool:
+        return key in self._models or (self.active is not None and self.active.key == key)
+
+    def _may_build(self) -> bool:
+        """Whether a build may start: no pending slot, or one already being blended in.
+
+        A pending slot runs to its end, so a model built during its warm-up could only
+        be used after it; the newest target waits in the queue until the blend starts.
+        """
+        return self.pending is None or self.blend_weight(self.pending) > 0.0
+
+    def due(self, n: int) -> Future | None:
+        """Return the build whose model sample n may take and wait for, or None."""
+        flight = self._in_flight
+        if flight is not None and n >= self._ready_at[flight]:
+            return self._models.get(flight)
+        return None
+
+    def _ready(self, key: Key, n: int) -> Any | None:
+        """Return the built model of ``key`` if usable at sample n (waiting for it), else None.
+
+        A failed build is recorded in `failed` and dropped from the cache.
+        """
+        fut = self._models.get(key)
+        if fut is None or n < self._ready_at[key]:
+            return None
+        try:
+            built = fut.result()
+        except ValueError as error:
+            self.failed[key] = str(error)
+            del self._models[key], self._ready_at[key]
+            if self._in_flight == key:
+                self._in_flight = None
+            return None
+        self._models.move_to_end(key)
+        return built
+
+    # -- the switch -------------------------------------------------------------------
+
+    def update(self, target: Key, n: int, warnings: list[str]) -> None:
+        """Ask for the model of ``target`` at sample n; start a pending slot if one is ready.
+
+        Parameters
+        ----------
+        target : tuple
+            (U m/s, w rad/s) wanted.
+        n : int
+            Sample index.
+        warnings : list of str
+            Gets a message when no model exists for the target.
+        """
+        if target in self.failed:
+            warnings.append(f"no model for U = {target[0]} m/s: {self.failed[target]}")
+            return
+        self._schedule(target, n)
+        active = self.active
+        if active is not None and active.key == target:
+            self.pending = None
+            return
+        if self.pending is not None:
+            return
+        for key in self._candidates(target):
+            built = self._ready(key, n)
+            if key == target and key in self.failed:
+                warnings.append(f"model for U = {key[0]} m/s, w = {key[1]:.4g} rad/s: "
+                                f"{self.failed[key]}")
+            if built is None:
+                continue
+            slot = self._make_slot(key, built)
+            if active is None:
+                self.active = slot
+            else:
+                self.pending = slot
+            return
+
+    def _candidates(self, target: Key) -> list[Key]:
+        """Return the target, then the models of its tuning nearer to it than the active one."""
+        active = self.active
+        if active is None:
+            return [target]
+        d_active = abs(active.key[0] - target[0])
+        nearer = sorted((k for k in self._models if k != target and k[1] == target[1]
+                         and abs(k[0] - target[0]) < d_active and k != active.key),
+                        key=lambda k: abs(k[0] - target[0]))
+        return [target, *nearer]
+
+    def blend_weight(self, slot) -> float:
+        """Weight in [0, 1] of a pending slot's output in the blend, from its age."""
+        period = 6.283185307179586 / slot.key[1]
+        settle = slot.ramp_s + self._settle * period
+        return min(max((slot.age - settle) / (self._blend * period), 0.0), 1.0)
+
+    def promote(self) -> None:
+        """Make the pending slot the active one (its blend is complete)."""
+        self.active, self.pending = self.pending, None
+
+    def close(self) -> None:
+        """Stop the worker; a running build is dropped."""
+        self._executor.shutdown(wait=False, cancel_futures=True)
