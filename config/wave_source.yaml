@@ -16,4 +16,8 @@ wave_source:
     seed: 0                       # jonswap random phases
     rate: 20.0                    # Hz, publication rate; wave_load_node time_step = 1 / rate
     current: 0.0                  # m/s
+    current_interpolation: step   # step: piecewise constant; linear: ramps between the points
     # current_schedule: [0.0, 0.0, 30.0, 0.2]   # optional: t0, U0, t1, U1, ... (s, m/s)
+    # With linear, [0.0, 0.0, 20.0, 0.0, 50.0, 0.5] ramps 0 -> 0.5 m/s over 20-50 s, and a
+    # time given twice is a step: [0.0, 0.2, 20.0, 0.2, 20.0, 0.4]. The elevation stays
+    # phase-continuous: the waves keep their wavenumbers, the encounter frequency changes.

@@ -15,7 +15,10 @@ Conventions (axes fixed to the body, deep water):
   reach the body from x < 0. Both are checked; violations raise ValueError.
 
 `elevation` holds U constant over the times it is given; a `CurrentSchedule`
-says which U applies when.
+says which U applies when (steps, or ramps with ``linear``), and
+`schedule_elevation` is the elevation at the body in a current that changes: each
+wave keeps its wavenumber k, its encounter frequency w0 + k U(t) follows the current,
+and its phase w0 t + k X(t) + p, X(t) the integral of U, stays continuous.
 """
 
 from __future__ import annotations
@@ -258,17 +261,22 @@ def elevation(components, t, U: float = 0.0, g: float = G):
 
 @dataclass(frozen=True)
 class CurrentSchedule:
-    """Piecewise-constant current speed.
+    """Current speed in time: piecewise constant (steps), or piecewise linear (ramps).
 
     Attributes
     ----------
     segments : tuple of (t_start, U)
-        Start time (s) and current speed along +x (m/s) of each segment, start
-        times strictly increasing; segment i holds for
-        t_start[i] <= t < t_start[i + 1], the last one for ever after.
+        Times (s) and current speeds along +x (m/s). Steps (``linear`` False): start
+        times strictly increasing, segment i holds for t_start[i] <= t < t_start[i + 1],
+        the last one for ever after. Ramps (``linear`` True): U is linear between
+        consecutive points, constant after the last; times non-decreasing, a time given
+        twice is a step there (the second speed from that time on).
+    linear : bool
+        Ramps between the points instead of steps.
     """
 
     segments: tuple[tuple[float, float], ...]
+    linear: bool = False
 
     def __post_init__(self) -> None:
         """Store the segments as a tuple of float pairs, checked."""
@@ -279,15 +287,17 @@ class CurrentSchedule:
         speeds = np.array([s[1] for s in segs])
         if not (np.all(np.isfinite(starts)) and np.all(np.isfinite(speeds))):
             raise ValueError("segment start times and speeds must be finite")
-        if np.any(np.diff(starts) <= 0.0):
+        if self.linear:
+            if np.any(np.diff(starts) < 0.0):
+                raise ValueError("ramp times must not decrease")
+            same = np.diff(starts) == 0
+            if np.any(same[1:] & same[:-1]):
+                raise ValueError("a ramp time may be given at most twice (a step)")
+        elif np.any(np.diff(starts) <= 0.0):
             raise ValueError("segment start times must be strictly increasing")
         object.__setattr__(self, "segments", segs)
 
-    def speed(self, t):
-        """Return the current speed U (m/s) at time(s) `t` (s); a float for scalar `t`.
-
-        Raises ValueError for a time before the first segment starts.
-        """
+    def _locate(self, t):
         starts = np.array([s[0] for s in self.segments])
         speeds = np.array([s[1] for s in self.segments])
         t_arr = np.asarray(t, dtype=float)
@@ -296,5 +306,77 @@ class CurrentSchedule:
         index = np.searchsorted(starts, t_arr, side="right") - 1
         if np.any(index < 0):
             raise ValueError(f"time before the first segment start {starts[0]} s")
+        return starts, speeds, t_arr, index
+
+    def displacement(self, t):
+        """Return X(t) = integral of U from the first time to t (m); a float for scalar t.
+
+        Raises ValueError for a time before the first point.
+        """
+        starts, speeds, t_arr, index = self._locate(t)
+        dt = np.diff(starts)
+        if self.linear:
+            slopes = np.divide(np.diff(speeds), dt, out=np.zeros_like(dt), where=dt > 0)
+            whole = 0.5 * (speeds[:-1] + speeds[1:]) * dt
+            whole = np.where(dt > 0, whole, 0.0)
+        else:
+            slopes = np.zeros_like(dt)
+            whole = speeds[:-1] * dt
+        cumulative = np.concatenate([[0.0], np.cumsum(whole)])
+        tau = t_arr - starts[index]
+        slope = np.concatenate([slopes, [0.0]])[index]
+        x = cumulative[index] + speeds[index] * tau + 0.5 * slope * tau**2
+        return float(x) if x.ndim == 0 else x
+
+    def speed(self, t):
+        """Return the current speed U (m/s) at time(s) `t` (s); a float for scalar `t`.
+
+        Raises ValueError for a time before the first segment starts.
+        """
+        starts, speeds, t_arr, index = self._locate(t)
         u = speeds[index]
-        return float(u) if u.ndim == 0 else u
+        if self.linear:
+            nxt = np.minimum(index + 1, len(starts) - 1)
+            span = starts[nxt] - starts[index]
+            frac = np.divide(t_arr - starts[index], span, out=np.zeros_like(span, dtype=float),
+                             where=span > 0)
+            u = u + frac * (speeds[nxt] - u)
+        return float(u) if np.ndim(u) == 0 else u
+
+
+def schedule_elevation(components, t, schedule: CurrentSchedule, g: float = G):
+    """Incident elevation at the body in a changing current (m), phase-continuous.
+
+    eta(t) = sum a_j cos(w0_j t + k_j X(t) + p_j), k_j = w0_j^2 / g and X(t) the
+    integral of the current (:meth:`CurrentSchedule.displacement`): each wave keeps its
+    wavenumber, its encounter frequency d/dt of the phase is w0_j + k_j U(t). For a
+    constant current from t = 0 this is `elevation`.
+
+    Parameters
+    ----------
+    components : iterable of WaveComponent
+        The incident waves.
+    t : float or array_like
+        Times (s), at or after the schedule's first time.
+    schedule : CurrentSchedule
+        The current; each of its speeds must carry every component (checked).
+    g : float
+        Gravitational acceleration (m/s^2).
+
+    Raises
+    ------
+    ValueError
+        If a component violates tau < 1/4 or the blocking limit at a speed of the
+        schedule (a ramp between valid speeds stays valid).
+    """
+    comps = list(components)
+    t_arr = np.asarray(t, dtype=float)
+    x = np.asarray(schedule.displacement(t_arr))
+    eta = np.zeros_like(t_arr)
+    if comps:
+        w0 = np.array([c.w0 for c in comps])
+        for _, u in schedule.segments:
+            encounter_frequency(w0, u, g)  # raises for tau >= 1/4 or blocking
+        for c in comps:
+            eta += c.amplitude * np.cos(c.w0 * t_arr + c.w0**2 / g * x + c.phase)
+    return float(eta) if eta.ndim == 0 else eta

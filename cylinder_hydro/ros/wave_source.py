@@ -6,8 +6,13 @@ x = 0, of :mod:`cylinder_hydro.wave_signals`: ``regular`` (amplitude, frequency,
 ``bichromatic`` (plus amplitude2, frequency2, phase2) or ``jonswap`` (hs, tp, gamma,
 n_components, seed). Frequencies are intrinsic (rad/s, as seen moving with the current);
 the body sees them at the encounter frequency of the current at that time. The current is
-``current`` or, when ``current_schedule`` = [t0, U0, t1, U1, ...] is set, piecewise
-constant from it. Set the load node's ``time_step`` to 1 / ``rate``.
+``current`` or, when ``current_schedule`` = [t0, U0, t1, U1, ...] is set, from it:
+piecewise constant (``current_interpolation`` 'step', steps at t1, t2, ...) or linear
+between the points ('linear': ramps, a time given twice is a step there), constant after
+the last point. When the current changes, each wave keeps its wavenumber and the elevation
+stays phase-continuous: its phase w0 t + k X(t), X the integral of the current
+(:func:`cylinder_hydro.wave_signals.schedule_elevation`). Set the load node's
+``time_step`` to 1 / ``rate``.
 """
 
 from __future__ import annotations
@@ -50,7 +55,12 @@ INTEGER_PARAMETERS = {
 }
 STRING_PARAMETERS = {
     "kind": ("regular", "signal: regular, bichromatic or jonswap"),
+    "current_interpolation": (
+        "step", "current_schedule between its points: 'step' (piecewise constant) or"
+        " 'linear' (ramps; a time given twice is a step)"
+    ),
 }
+INTERPOLATIONS = ("step", "linear")
 SCHEDULE = "current_schedule"
 
 
@@ -76,10 +86,15 @@ def make_signal(values: dict):
     else:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
     flat = list(values[SCHEDULE])
+    interpolation = values["current_interpolation"]
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"current_interpolation must be one of {INTERPOLATIONS}, "
+                         f"got {interpolation!r}")
     if flat:
         if len(flat) % 2:
             raise ValueError(f"{SCHEDULE} must hold pairs t0, U0, t1, U1, ...")
-        schedule = wave_signals.CurrentSchedule(tuple(zip(flat[::2], flat[1::2], strict=True)))
+        schedule = wave_signals.CurrentSchedule(
+            tuple(zip(flat[::2], flat[1::2], strict=True)), linear=interpolation == "linear")
     else:
         schedule = wave_signals.CurrentSchedule(((0.0, values["current"]),))
     for _, u in schedule.segments:
@@ -105,8 +120,8 @@ class WaveSource(Node):
         # Declared by type, without a value: unset means the constant 'current'.
         self.declare_parameter(SCHEDULE, Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
             name=SCHEDULE, type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-            description="piecewise-constant current [t0 (s), U0 (m/s), t1, U1, ...]; "
-                        "unset for the constant 'current'",
+            description="current [t0 (s), U0 (m/s), t1, U1, ...], steps or ramps by "
+                        "current_interpolation; unset for the constant 'current'",
         ))
         self.components, self.schedule = make_signal(self._values())
         self.index = 0
@@ -152,7 +167,7 @@ class WaveSource(Node):
         """Return (elevation m, current m/s) of sample n at t_n = n / rate."""
         t = n * self.dt
         u = self.schedule.speed(t)
-        return wave_signals.elevation(self.components, t, u), u
+        return wave_signals.schedule_elevation(self.components, t, self.schedule), u
 
     def publish_next(self) -> None:
         """Publish the current, then the elevation, of the next sample."""
@@ -164,7 +179,9 @@ class WaveSource(Node):
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of the executable (ROS arguments removed first)."""
-    extra = f"\n  {SCHEDULE} = unset  [t0, U0, t1, U1, ...] piecewise-constant current"
+    extra = (f"\n  {SCHEDULE} = unset  [t0, U0, t1, U1, ...] (s, m/s): steps at t1, t2, ..."
+             " (current_interpolation 'step') or ramps between the points ('linear', a time"
+             " given twice a step), constant after the last")
     return argparse.ArgumentParser(
         prog=NODE_NAME,
         description="Publish a regular, bichromatic or JONSWAP elevation and a current.",

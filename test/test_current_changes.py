@@ -1,0 +1,221 @@
+"""A current that changes: steps, ramps, noise and alternation, fixed and free body.
+
+The sea does not change (one regular wave of encounter frequency w, 50 steps per period,
+or two tones), the measured current does. Each run is stepped as a real-time stream would
+be (the worker's results waited for at their sample, `wait_for_workers`), with the
+default current filter (2 s, hysteresis 0.75) and build delay (1 s). In each: every
+sample is answered, the builds stay bounded, no step of the published force exceeds the
+largest step of the smooth force by more than 5 % of its amplitude, and once settled the
+force of the model in use agrees within 2 % with the steady answer at the filtered
+current: `solve_case` (fixed body) or a run at that constant current (free body), each
+fitted over the same window of its model's own clock (periods 7 to 10 after its start
+from rest, as in test_loads.py).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from cylinder_hydro.coefficients import Case, RunSettings, harmonic_fit, solve_case
+from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
+from cylinder_hydro.waves import intrinsic_frequency
+
+G = 9.81
+W = Case.nondimensional(1.0, 0.0).omega_e  # encounter frequency (rad/s) of the wave
+PERIOD = 2 * math.pi / W
+DT = PERIOD / 50
+A, PHASE = 0.1, 0.2  # m, rad
+T_CHANGE = 20.0  # s: the current changes from here on
+
+
+def _current(kind: str, seed: int = 1):
+    """Return U(n) (m/s) of sample n for a named sequence."""
+    rng = np.random.default_rng(seed)
+    noise = {'noise 0.05': 0.05, 'noise 0.1': 0.1}.get(kind)
+
+    def u(n):
+        t = n * DT
+        if kind == 'step':
+            return 0.2 if t < T_CHANGE else 0.4
+        if kind == 'ramp':
+            return 0.5 * min(max((t - T_CHANGE) / 30.0, 0.0), 1.0)
+        if noise is not None:
+            return 0.2 + rng.uniform(-noise, noise)
+        if kind == 'alternate every sample':
+            return 0.5 * (n % 2)
+        if kind == 'alternate every second':
+            return 0.5 * (int(t) % 2)
+        raise ValueError(kind)
+
+    return u
+
+
+def _run(config, eta, u, steps):
+    """Step as a real-time stream; return the outputs."""
+    outputs = []
+    with WaveLoadEstimator(config) as est:
+        for n in range(steps):
+            est.wait_for_workers()
+            outputs.append(est.step(eta(n * DT), u(n)))
+    return outputs
+
+
+def _regular(t):
+    return A * math.cos(W * t + PHASE)
+
+
+def _settled_fit(outputs, w=W):
+    """(model current, mean filtered current, complex force amplitude per m of wave)."""
+    final = outputs[-1].diagnostics.model_current
+    chosen = [o for o in outputs if o.diagnostics.model_current == final
+              and 7 * PERIOD < o.diagnostics.wave_age <= 10 * PERIOD + 1e-9
+              and not o.diagnostics.switching]
+    assert len(chosen) >= 100, len(chosen)
+    t = np.array([o.time for o in chosen])
+    force = np.array([o.first_order for o in chosen])
+    _, f_hat = harmonic_fit(t, force, w)
+    filtered = float(np.mean([o.diagnostics.filtered_current for o in chosen]))
+    return final, filtered, f_hat / (A * np.exp(1j * PHASE))
+
+
+ZONE = EstimatorConfig().damping_zone
+
+
+def _steady_fixed(U):
+    """Exciting force (N/m per m of wave) of solve_case at current U and encounter W.
+
+    With the estimator's damping zones: without them the domain differs, by 2.1-2.5 % in
+    the force at U = 0.5 m/s (tau = 0.16), 0.5 % at 0.4 m/s.
+    """
+    case = Case(omega0=float(intrinsic_frequency(np.array([W]), U, G, 'second-order')[0]),
+                current=U, damping_zone=ZONE)
+    assert case.dt == pytest.approx(DT, rel=1e-12)
+    return solve_case(case).exciting
+
+
+def _largest_excess_step(outputs):
+    """Largest |F(n) - F(n-1)| beyond the smooth force's own, over its amplitude, [x, z].
+
+    A sinusoid of amplitude a steps at most 2 a sin(w dt / 2); a is the largest |F| after
+    the first model's ramp, so that both models' amplitudes (the physics' change) are
+    allowed for.
+    """
+    first = next(i for i, o in enumerate(outputs) if o.diagnostics.ready)
+    force = np.array([o.first_order for o in outputs[first:]])
+    amplitude = np.abs(force).max(axis=0)
+    steps = np.abs(np.diff(force, axis=0)).max(axis=0)
+    return (steps - 2 * amplitude * math.sin(W * DT / 2)) / amplitude
+
+
+def _check_common(outputs, steps, max_builds):
+    assert len(outputs) == steps
+    np.testing.assert_allclose([o.time for o in outputs], DT * np.arange(steps), atol=1e-9)
+    assert all(np.all(np.isfinite(o.first_order)) for o in outputs)
+    last = outputs[-1].diagnostics
+    assert last.builds <= max_builds, (last.builds, last.cache_hits)
+    excess = _largest_excess_step(outputs)
+    assert np.all(excess < 0.05), excess
+    return last
+
+
+# (sequence, steps, largest number of builds). The builds measured: step 4, ramp 10,
+# noise 2-3, alternation every sample 3, every second 5.
+SEQUENCES = [
+    ('step', 2000, 6),
+    ('ramp', 2500, 14),
+    ('noise 0.05', 1500, 4),
+    ('noise 0.1', 1500, 5),
+    ('alternate every sample', 1500, 4),
+]
+
+
+@pytest.mark.parametrize('kind, steps, max_builds', SEQUENCES)
+def test_fixed_body_follows_the_filtered_current(kind, steps, max_builds):
+    config = EstimatorConfig(time_step=DT, identification_window=4 * PERIOD)
+    outputs = _run(config, _regular, _current(kind), steps)
+    last = _check_common(outputs, steps, max_builds)
+    assert not last.switching
+    model, filtered, f_hat = _settled_fit(outputs)
+    assert abs(model - last.filtered_current) <= config.current_resolution
+    ratio = f_hat / _steady_fixed(filtered)
+    np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.02)
+    np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.02)
+
+
+def test_fixed_body_in_a_current_alternating_every_second():
+    # The 2 s filter leaves a ripple of +-0.06 m/s of the 0.5 m/s square wave: the target
+    # keeps moving and the model follows it among a few cached currents, never settling;
+    # the builds stay bounded, the force continuous, and the diagnostics say so.
+    config = EstimatorConfig(time_step=DT, identification_window=4 * PERIOD)
+    steps = 2500
+    outputs = _run(config, _regular, _current('alternate every second'), steps)
+    last = _check_common(outputs, steps, 8)
+    assert last.cache_hits > 10 * last.builds
+    warned = [o for o in outputs if any('differs from the filtered current' in m
+                                        for m in o.diagnostics.warnings)]
+    assert warned
+    for o in warned:
+        d = o.diagnostics
+        assert abs(d.model_current - d.filtered_current) > config.current_resolution
+
+
+def test_free_body_step_matches_a_run_at_the_constant_current():
+    config = EstimatorConfig(time_step=DT, identification_window=4 * PERIOD, body='free')
+    steps = 2000
+    outputs = _run(config, _regular, _current('step'), steps)
+    last = _check_common(outputs, steps, 6)
+    assert not last.switching
+    model, filtered, f_hat = _settled_fit(outputs)
+    steady = _run(config, _regular, lambda n: model, 1000)
+    _, _, reference = _settled_fit(steady)
+    ratio = f_hat / reference
+    np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.02)
+    np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.02)
+    motion = np.array([o.motion.position for o in outputs])
+    assert np.all(np.isfinite(motion)) and np.abs(motion[-500:, 1]).max() > 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('kind, steps, max_builds', SEQUENCES[1:])
+def test_free_body_follows_the_filtered_current(kind, steps, max_builds):
+    config = EstimatorConfig(time_step=DT, identification_window=4 * PERIOD, body='free')
+    outputs = _run(config, _regular, _current(kind), steps)
+    last = _check_common(outputs, steps, max_builds)
+    model, _, f_hat = _settled_fit(outputs)
+    assert abs(model - last.filtered_current) <= config.current_resolution
+    _, _, reference = _settled_fit(_run(config, _regular, lambda n: model, 1000))
+    ratio = f_hat / reference
+    np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.02)
+    np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.02)
+
+
+def test_two_tones_in_a_current_step():
+    # The multi-tone path (max_components 2): w2 = 1.25 w, 40 steps of its period per dt;
+    # each tone's force against solve_case at the filtered current, 5 % as in
+    # test_loads.py's bichromatic case (the tones' fit shares the window).
+    w2, a2, p2 = 1.25 * W, 0.05, -1.0
+    config = EstimatorConfig(time_step=DT, identification_window=10 * PERIOD,
+                             max_components=2)
+    steps = 2400
+    outputs = _run(config, lambda t: _regular(t) + a2 * math.cos(w2 * t + p2),
+                   _current('step'), steps)
+    last = _check_common(outputs, steps, 8)  # 7 measured
+    assert not last.switching
+    final = last.model_current
+    chosen = [o for o in outputs if o.diagnostics.model_current == final
+              and 7 * PERIOD < o.diagnostics.wave_age <= 15 * PERIOD + 1e-9]
+    t = np.array([o.time for o in chosen])
+    basis = np.column_stack([np.ones_like(t), np.cos(W * t), np.sin(W * t),
+                             np.cos(w2 * t), np.sin(w2 * t)])
+    coef, *_ = np.linalg.lstsq(basis, np.array([o.first_order for o in chosen]), rcond=None)
+    filtered = float(np.mean([o.diagnostics.filtered_current for o in chosen]))
+    c2 = Case(omega0=float(intrinsic_frequency(np.array([w2]), filtered, G,
+                                               'second-order')[0]),
+              current=filtered, run=RunSettings(steps_per_period=40), damping_zone=ZONE)
+    assert c2.dt == pytest.approx(DT, rel=1e-12)
+    for f_hat, a, p, ref in ((coef[1] - 1j * coef[2], A, PHASE, _steady_fixed(filtered)),
+                             (coef[3] - 1j * coef[4], a2, p2, solve_case(c2).exciting)):
+        ratio = f_hat / (a * np.exp(1j * p)) / ref
+        np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.05)
+        np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.05)
