@@ -268,6 +268,28 @@ def node_switch(body: str = "fixed", before: int = 600, after: int = 1200) -> di
             "time_step_us": config.time_step * 1e6}
 
 
+def node_noisy_current(body: str = "fixed", steps: int = 2000, noise: float = 0.1) -> dict:
+    """Step through a noisy current, U = 0.2 m/s +- ``noise`` uniform at every sample.
+
+    The step latencies of the whole run (first model included) against the sample
+    period, with the builds and cache hits the noise cost (default ``build_delay`` and
+    current filter).
+    """
+    from .loads import EstimatorConfig, WaveLoadEstimator
+
+    config = EstimatorConfig(body=body)
+    currents = _NODE_U + np.random.default_rng(0).uniform(-noise, noise, steps)
+    eta = _node_elevation(config, steps, _NODE_U)
+    with WaveLoadEstimator(config) as est:
+        times, outs = _node_run(est, eta, currents)
+    d = outs[-1].diagnostics
+    return {"body": body, "noise_m_s": noise, "steps": steps, "answered": len(outs),
+            "builds": d.builds, "cache_hits": d.cache_hits,
+            "max_step_us": float(times.max()) * 1e6,
+            "median_step_us": float(np.median(times)) * 1e6,
+            "time_step_us": config.time_step * 1e6}
+
+
 def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_STEPS):
     """Latency of the ROS node's elevation callback (median, p99, us), or None without rclpy.
 
@@ -317,7 +339,7 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
 
 
 def node_figures() -> dict:
-    """Measure the node section: :data:`NODE_CASES`, the ROS callback, the current switch."""
+    """Measure the node section: :data:`NODE_CASES`, the ROS callback, current switch, noise."""
     cases = node_cases()
     print("  node: estimator cases measured", file=sys.stderr)
     callback = {}
@@ -329,7 +351,9 @@ def node_figures() -> dict:
           file=sys.stderr)
     switch = [node_switch("fixed"), node_switch("free")]
     print("  node: current switch measured", file=sys.stderr)
-    return {"cases": cases, "callback": callback, "switch": switch}
+    noisy = [node_noisy_current("fixed"), node_noisy_current("free")]
+    print("  node: noisy current measured", file=sys.stderr)
+    return {"cases": cases, "callback": callback, "switch": switch, "noisy_current": noisy}
 
 
 def sweep_seconds(jobs: int, points: int) -> float:
@@ -435,6 +459,12 @@ def main(args) -> int:
                   f" {sw['build_s']:.3f} s (budget {sw['budget_s']:.2f} s), largest step"
                   f" {sw['max_step_us']:.0f} us over {sw['switch_steps']} steps"
                   f" (one sample {sw['time_step_us']:.0f} us)")
+        for nc in res["node"]["noisy_current"]:
+            print(f"current {_NODE_U} +- {nc['noise_m_s']} m/s noise, {nc['body']} body:"
+                  f" {nc['answered']}/{nc['steps']} samples answered, {nc['builds']} builds,"
+                  f" {nc['cache_hits']} cache hits, largest step {nc['max_step_us']:.0f} us"
+                  f" (median {nc['median_step_us']:.0f}; one sample"
+                  f" {nc['time_step_us']:.0f} us)")
     for jobs, secs in res["sweep_s"].items():
         print(f"Figs. 3-10 sweep ({res['sweep_cases']} cases) on {jobs} process(es): {secs:.1f} s")
     print(f"peak RSS: {res['peak_rss_mb']:.0f} MB"

@@ -4,8 +4,8 @@ The sea does not change (one regular wave of encounter frequency w, 50 steps per
 or two tones), the measured current does. Each run is stepped as a real-time stream would
 be (the worker's results waited for at their sample, `wait_for_workers`), with the
 default current filter (2 s, hysteresis 0.75) and build delay (1 s). In each: every
-sample is answered, the builds stay bounded, no step of the published force exceeds the
-largest step of the smooth force by more than 5 % of its amplitude, and once settled the
+sample is answered, the builds stay bounded, no step of the published force departs
+from its neighbours' by more than 5 % of the force's amplitude, and once settled the
 force of the model in use agrees within 2 % with the steady answer at the filtered
 current: `solve_case` (fixed body) or a run at that constant current (free body), each
 fitted over the same window of its model's own clock (periods 7 to 10 after its start
@@ -13,6 +13,7 @@ from rest, as in test_loads.py).
 """
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -95,17 +96,37 @@ def _steady_fixed(U):
 
 
 def _largest_excess_step(outputs):
-    """Largest |F(n) - F(n-1)| beyond the smooth force's own, over its amplitude, [x, z].
+    """Largest jump of the published force over its amplitude, [x, z].
 
-    A sinusoid of amplitude a steps at most 2 a sin(w dt / 2); a is the largest |F| after
-    the first model's ramp, so that both models' amplitudes (the physics' change) are
-    allowed for.
+    A jump is a step F(n) - F(n-1) that departs from the mean of its neighbouring steps:
+    for a sinusoid of amplitude a sampled at w dt the departure is at most
+    2 a sin(w dt / 2) (1 - cos w dt) (1e-3 a at 50 steps a period) and a blend between
+    two of them adds a smooth step; a jump J at one sample departs by J whatever the
+    phase. a is the largest |F| after the first model's ramp.
     """
     first = next(i for i, o in enumerate(outputs) if o.diagnostics.ready)
     force = np.array([o.first_order for o in outputs[first:]])
     amplitude = np.abs(force).max(axis=0)
-    steps = np.abs(np.diff(force, axis=0)).max(axis=0)
-    return (steps - 2 * amplitude * math.sin(W * DT / 2)) / amplitude
+    steps = np.diff(force, axis=0)
+    departure = np.abs(steps[1:-1] - 0.5 * (steps[:-2] + steps[2:])).max(axis=0)
+    return departure / amplitude
+
+
+def test_the_step_check_sees_a_jump_of_6_percent():
+    # The control of _largest_excess_step: a sampled sinusoid passes, the same with a
+    # jump of 6 % of its amplitude at one sample, at any phase, fails the 5 % bound.
+    t = DT * np.arange(500)
+    force = np.column_stack([np.cos(W * t + 0.3), 2 * np.sin(W * t)])
+    d = SimpleNamespace(ready=True)
+
+    def outputs(f):
+        return [SimpleNamespace(first_order=row, diagnostics=d) for row in f]
+
+    assert np.all(_largest_excess_step(outputs(force)) < 1.1e-3)
+    for start in range(200, 226):  # every phase of the wave
+        jumped = force.copy()
+        jumped[start:] += [0.06, 0.12]
+        assert np.all(_largest_excess_step(outputs(jumped)) > 0.05)
 
 
 def _check_common(outputs, steps, max_builds):
