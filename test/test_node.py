@@ -374,10 +374,12 @@ def test_wave_source_publishes_the_signal_and_the_current_schedule(context):
     t = 0.1 * np.arange(n)
     u = np.where(t < 1.0, 0.0, 0.3)
     assert current == list(u)
-    np.testing.assert_allclose(
-        eta, [wave_signals.elevation(comps, tk, uk) for tk, uk in zip(t, u, strict=True)],
-        rtol=0, atol=1e-15,
-    )
+    # Phase-continuous at the step: each wave keeps k = w0^2 / g, its phase w0 t + k X(t)
+    # with X = 0.3 (t - 1) m after it.
+    x = 0.3 * np.maximum(t - 1.0, 0.0)
+    expected = sum(c.amplitude * np.cos(c.w0 * t + c.w0**2 / wave_signals.G * x + c.phase)
+                   for c in comps)
+    np.testing.assert_allclose(eta, expected, rtol=0, atol=1e-14)
     # A schedule reaching a current with tau >= 1/4 for these waves is refused.
     (result,) = source.set_parameters(
         [Parameter('current_schedule', value=[0.0, 0.0, 1.0, 1.5])]
