@@ -28,15 +28,16 @@ motion terms. The mean second-order force is the running mean of
 
 Models. D1 depends on the current U, the step and the frequency the domain and
 the absorbing conditions are tuned to (the given ``wave_frequency`` or the
-identified peak). Models are cached by (U rounded to ``current_resolution``,
-tuning frequency); a tuning frequency is reused while the identified one stays
-within ``frequency_tolerance`` of it. Assembling and factorising a model takes
-about 0.2 s on a laptop core, several time steps, so a new model is built in a
-worker thread (:mod:`concurrent.futures`) while the old one keeps stepping. The
-new model then starts from rest, ramps the wave in, settles, and its force is
-blended into the output over one period, after which it alone is stepped.
-The spectral decomposition (up to 0.2 s for ten tones) also runs in a worker
-thread.
+identified peak). The measured current is low-pass filtered and rounded to
+``current_resolution`` with hysteresis (:mod:`cylinder_hydro.current_filter`);
+models are keyed by (that target current, tuning frequency), a tuning frequency
+reused while the identified one stays within ``frequency_tolerance`` of it.
+Assembling and factorising a model takes 0.2-1 s, many time steps, so a new model
+is built in a worker thread while the old one keeps stepping, one build at a time,
+built models cached (:mod:`cylinder_hydro.model_pool`). The new model then starts
+from rest, ramps the wave in, settles, and its force is blended into the output
+over one period, after which it alone is stepped. The spectral decomposition (up
+to 0.2 s for ten tones) also runs in a worker thread.
 
 Reproducibility. A model or decomposition asked for at sample n is used from
 sample n + round(``build_delay`` / ``time_step``) on, the step waiting for it
@@ -52,7 +53,9 @@ identified wave, is replaced by the last valid one; an identified amplitude
 beyond breaking is clamped to it; a non-finite current, one giving
 tau = U w / g >= 1/4 (or a wave that cannot reach the body against it), is
 replaced by the last valid one, and a jump beyond ``max_current_jump`` is held
-off until it persists; gaps and bursts in the arrival times are diagnosed.
+off until it persists; a model whose current is further than ``current_resolution``
+from the filtered current is diagnosed; gaps and bursts in the arrival times are
+diagnosed.
 Each case adds a message to the step's diagnostics.
 """
 

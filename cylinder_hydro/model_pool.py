@@ -32,6 +32,7 @@ ramp is followed in steps rather than never.
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -72,6 +73,7 @@ class ModelPool:
         self._models: OrderedDict[Key, Future] = OrderedDict()
         self._ready_at: dict[Key, int] = {}  # first sample a key's model may be used
         self._in_flight: Key | None = None
+        self._last: Key | None = None  # the latest build submitted
         self._queued: Key | None = None
         self._target: Key | None = None
         self.failed: dict[Key, str] = {}
@@ -98,11 +100,6 @@ class ModelPool:
         return (U, w_peak)
 
     @property
-    def target(self) -> Key | None:
-        """The key last asked for (None before)."""
-        return self._target
-
-    @property
     def switching(self) -> bool:
         """Whether the target is not the active model (being built, warmed up or blended)."""
         return self._target is not None and (
@@ -111,6 +108,10 @@ class ModelPool:
     # -- builds -----------------------------------------------------------------------
 
     def _submit(self, key: Key, n: int) -> None:
+        last = self._models.get(self._last)
+        if last is not None:
+            last.exception()  # one job at a time: wait if the previous build is late
+        self._last = key
         self._models[key] = self._executor.submit(self._build, key)
         self._ready_at[key] = n + self._delay
         self._in_flight = key
@@ -137,8 +138,6 @@ class ModelPool:
         else:
             self._queued = target  # replaces an older queued target
         if self._queued is not None and self._in_flight is None and self._may_build():
-            if flight is not None and flight in self._models:
-                self._models[flight].exception()  # one job at a time: wait if it is late
             key, self._queued = self._queued, None
             self._submit(key, n)
 
@@ -154,10 +153,10 @@ class ModelPool:
         return self.pending is None or self.blend_weight(self.pending) > 0.0
 
     def due(self, n: int) -> Future | None:
-        """Return the build whose model sample n may take and wait for, or None."""
-        flight = self._in_flight
-        if flight is not None and n >= self._ready_at[flight]:
-            return self._models.get(flight)
+        """Return the latest build if sample n may wait for it (its samples are over)."""
+        last = self._last
+        if last is not None and last in self._models and n >= self._ready_at[last]:
+            return self._models[last]
         return None
 
     def _ready(self, key: Key, n: int) -> Any | None:
@@ -218,19 +217,20 @@ class ModelPool:
             return
 
     def _candidates(self, target: Key) -> list[Key]:
-        """Return the target, then the models of its tuning nearer to it than the active one."""
+        """Return the target, then the models of its tuning nearer to it than the active one.
+
+        Without an active model, any model of the tuning: some force rather than none.
+        """
         active = self.active
-        if active is None:
-            return [target]
-        d_active = abs(active.key[0] - target[0])
+        d_active = math.inf if active is None else abs(active.key[0] - target[0])
         nearer = sorted((k for k in self._models if k != target and k[1] == target[1]
-                         and abs(k[0] - target[0]) < d_active and k != active.key),
+                         and abs(k[0] - target[0]) < d_active),
                         key=lambda k: abs(k[0] - target[0]))
         return [target, *nearer]
 
     def blend_weight(self, slot) -> float:
         """Weight in [0, 1] of a pending slot's output in the blend, from its age."""
-        period = 6.283185307179586 / slot.key[1]
+        period = 2 * math.pi / slot.key[1]
         settle = slot.ramp_s + self._settle * period
         return min(max((slot.age - settle) / (self._blend * period), 0.0), 1.0)
 
