@@ -214,14 +214,15 @@ def test_free_body_follows_the_filtered_current(kind, steps, max_builds):
 def test_two_tones_in_a_current_step():
     # The multi-tone path (max_components 2): w2 = 1.25 w, 40 steps of its period per dt;
     # each tone's force against solve_case at the filtered current, 5 % as in
-    # test_loads.py's bichromatic case (the tones' fit shares the window).
+    # test_loads.py's bichromatic case: the model is tuned to w, solve_case to each tone
+    # (measured: 0.04 % for w, 0.15 % and 0.017 rad for w2).
     w2, a2, p2 = 1.25 * W, 0.05, -1.0
     config = EstimatorConfig(time_step=DT, identification_window=10 * PERIOD,
                              max_components=2)
     steps = 2400
     outputs = _run(config, lambda t: _regular(t) + a2 * math.cos(w2 * t + p2),
                    _current('step'), steps)
-    last = _check_common(outputs, steps, 8)  # 7 measured
+    last = _check_common(outputs, steps, 6)  # 4 measured
     assert not last.switching
     final = last.model_current
     chosen = [o for o in outputs if o.diagnostics.model_current == final
