@@ -234,7 +234,8 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
     for name, config, est, _, times, outs in runs:
         timed = np.concatenate(times)
         med = float(np.median(timed))
-        out[name] = {"panels": est._active.model.grid.size if est._active is not None else 0,
+        active = est._pool.active
+        out[name] = {"panels": active.model.grid.size if active is not None else 0,
                      "median_us": med * 1e6, "p99_us": float(np.percentile(timed, 99)) * 1e6,
                      "max_us": float(timed.max()) * 1e6,
                      "realtime_factor": config.time_step / med,
@@ -259,7 +260,7 @@ def node_switch(body: str = "fixed", before: int = 600, after: int = 1200) -> di
     eta = _node_elevation(config, n, 0.0)  # the sea does not change, the current does
     builds = []
     with WaveLoadEstimator(config) as est:
-        build = est._build
+        build = est._pool._build
 
         def timed_build(key):
             t0 = time.perf_counter()
@@ -268,7 +269,7 @@ def node_switch(body: str = "fixed", before: int = 600, after: int = 1200) -> di
             finally:
                 builds.append((key, time.perf_counter() - t0))
 
-        est._build = timed_build
+        est._pool._build = timed_build
         times, outs = _node_run(est, eta, currents)
     span = [i for i in range(before, n)
             if outs[i].diagnostics.switching or outs[i].diagnostics.model_current != _NODE_U]
@@ -281,6 +282,28 @@ def node_switch(body: str = "fixed", before: int = 600, after: int = 1200) -> di
             "switch_steps": int(end - before), "switched": bool(done),
             "max_step_us": float(window.max()) * 1e6,
             "median_step_us": float(np.median(window)) * 1e6,
+            "time_step_us": config.time_step * 1e6}
+
+
+def node_noisy_current(body: str = "fixed", steps: int = 2000, noise: float = 0.1) -> dict:
+    """Step through a noisy current, U = 0.2 m/s +- ``noise`` uniform at every sample.
+
+    The step latencies of the whole run (first model included) against the sample
+    period, with the builds and cache hits the noise cost (default ``build_delay`` and
+    current filter).
+    """
+    from .loads import EstimatorConfig, WaveLoadEstimator
+
+    config = EstimatorConfig(body=body)
+    currents = _NODE_U + np.random.default_rng(0).uniform(-noise, noise, steps)
+    eta = _node_elevation(config, steps, _NODE_U)
+    with WaveLoadEstimator(config) as est:
+        times, outs = _node_run(est, eta, currents)
+    d = outs[-1].diagnostics
+    return {"body": body, "noise_m_s": noise, "steps": steps, "answered": len(outs),
+            "builds": d.builds, "cache_hits": d.cache_hits,
+            "max_step_us": float(times.max()) * 1e6,
+            "median_step_us": float(np.median(times)) * 1e6,
             "time_step_us": config.time_step * 1e6}
 
 
@@ -333,7 +356,7 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
 
 
 def node_figures() -> dict:
-    """Measure the node section: :data:`NODE_CASES`, the ROS callback, the current switch."""
+    """Measure the node section: :data:`NODE_CASES`, the ROS callback, current switch, noise."""
     cases = node_cases()
     print("  node: estimator cases measured", file=sys.stderr)
     callback = {}
@@ -345,7 +368,9 @@ def node_figures() -> dict:
           file=sys.stderr)
     switch = [node_switch("fixed"), node_switch("free")]
     print("  node: current switch measured", file=sys.stderr)
-    return {"cases": cases, "callback": callback, "switch": switch}
+    noisy = [node_noisy_current("fixed"), node_noisy_current("free")]
+    print("  node: noisy current measured", file=sys.stderr)
+    return {"cases": cases, "callback": callback, "switch": switch, "noisy_current": noisy}
 
 
 def sweep_seconds(workers: int, points: int) -> float:
@@ -455,6 +480,12 @@ def main(args) -> int:
                   f" {sw['build_s']:.3f} s (budget {sw['budget_s']:.2f} s), largest step"
                   f" {sw['max_step_us']:.0f} us over {sw['switch_steps']} steps"
                   f" (one sample {sw['time_step_us']:.0f} us)")
+        for nc in res["node"]["noisy_current"]:
+            print(f"current {_NODE_U} +- {nc['noise_m_s']} m/s noise, {nc['body']} body:"
+                  f" {nc['answered']}/{nc['steps']} samples answered, {nc['builds']} builds,"
+                  f" {nc['cache_hits']} cache hits, largest step {nc['max_step_us']:.0f} us"
+                  f" (median {nc['median_step_us']:.0f}; one sample"
+                  f" {nc['time_step_us']:.0f} us)")
     oc = res["one_case"]
     print(f"one case (Fn 0.07, w0 sqrt(R/g) 1, {oc['panels']} panels): time domain"
           f" {oc['time_s']:.3f} s, frequency domain {oc['frequency_s']:.3f} s,"
