@@ -183,10 +183,11 @@ def read_series(bag_path) -> Series:
 def linear_answer(components, schedule, t, length: float = 1.0, **physics):
     """Return the linear force [Fx, Fz] (N) of a restrained cylinder at times t (s).
 
-    Sum over the components of Re[X(w0, U) a exp(i (w t + p))], X the offline exciting
+    Sum over the components of Re[X(w0, U) a exp(i theta(t))], X the offline exciting
     force (N/m per m, the frequency-domain path, :mod:`cylinder_hydro.frequency_domain`)
     at the component's intrinsic frequency w0 and the current U of
-    each segment of ``schedule``, w its encounter frequency there; also the elevation
+    each segment of ``schedule``, theta the component's phase as the source makes it
+    (:func:`cylinder_hydro.wave_signals.schedule_elevation`); also the elevation
     (m) this sum stands for, to compare with the recorded one.
 
     Parameters
@@ -209,7 +210,6 @@ def linear_answer(components, schedule, t, length: float = 1.0, **physics):
     """
     from .coefficients import Case
     from .frequency_domain import solve_frequency_domain
-    from .wave_signals import encounter_frequency
 
     radius, g = physics.get("radius", 1.0), physics.get("g", 9.81)
     speeds = sorted({u for _, u in schedule.segments})
@@ -220,12 +220,14 @@ def linear_answer(components, schedule, t, length: float = 1.0, **physics):
     X = np.array([solve_frequency_domain(c).exciting for c in cases])
     X = X.reshape(len(speeds), len(components), 2)
     u_t = np.asarray(schedule.speed(t), float)
+    x_t = np.asarray(schedule.displacement(t), float)
     force, eta = np.zeros((len(t), 2)), np.zeros(len(t))
     for i, u in enumerate(speeds):
         on = u_t == u
-        w = np.atleast_1d(encounter_frequency([c.w0 for c in components], u, g))
         for j, c in enumerate(components):
-            e = c.amplitude * np.exp(1j * (w[j] * t[on] + c.phase))
+            # The source's phase-continuous wave (wave_signals.schedule_elevation): it keeps
+            # its wavenumber k = w0^2 / g, its phase is w0 t + k X(t) + p.
+            e = c.amplitude * np.exp(1j * (c.w0 * t[on] + c.w0**2 / g * x_t[on] + c.phase))
             eta[on] += e.real
             force[on] += (X[i, j][None, :] * e[:, None]).real * length
     return force, eta
