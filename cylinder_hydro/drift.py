@@ -352,11 +352,27 @@ class SecondOrderForce:
         self._vectors = None  # the last PointPhasors vectors, and the fields' V of them
         self._field_vectors = None
 
-    def _fields(self, wave: IncidentWave | None, t: float, gain: float) -> np.ndarray:
-        """Return the linear fields (class docstring) of the total potential at time t (s)."""
+    def incident_vectors(self, k: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Phasor vectors (n_fields, len(k)) of the fields' incident part (PointPhasors).
+
+        For wave numbers k (rad/m) and encounter frequencies w (rad/s): the fields of a
+        tone of coefficient c are Re(V c), as in :meth:`_fields`; the node's incident
+        filter designs its kernels from them (:mod:`cylinder_hydro.incident_filter`).
+        """
+        return np.asarray(self._incident_rows @ self._phasors.vectors(k, w)["all"])
+
+    def _fields(self, wave: IncidentWave | np.ndarray | None, t: float,
+                gain: float) -> np.ndarray:
+        """Return the linear fields (class docstring) of the total potential at time t (s).
+
+        ``wave`` is an incident wave, its fields' values already evaluated (an array of
+        the fields' length, gain applied: the node's incident filter), or None.
+        """
         y = np.zeros(self._state_rows.shape[0])
         sparse_matvec_add(self._state_rows, self.model.stepper.state(), y)
-        if wave is not None:
+        if isinstance(wave, np.ndarray):
+            y += wave
+        elif wave is not None:
             vectors, constants = self._phasors.bind(wave)
             if vectors is not self._vectors:  # a new frequency set
                 self._field_vectors = self._incident_rows @ vectors["all"]
@@ -417,9 +433,10 @@ class SecondOrderForce:
 
         Parameters
         ----------
-        wave : IncidentWave or None
-            The incident wave whose potential is added to the model's; None when the
-            model's potential is the whole field (radiation only).
+        wave : IncidentWave, np.ndarray or None
+            The incident wave whose potential is added to the model's, or the values of
+            its part of the fields (:meth:`incident_vectors`, ``gain`` already applied);
+            None when the model's potential is the whole field (radiation only).
         t : float
             Time (s) of the model's newest step.
         X, X_dot : np.ndarray of shape (2,)

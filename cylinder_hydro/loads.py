@@ -9,15 +9,22 @@ model by one step of ``time_step`` seconds:
    (amplitude, encounter frequency, phase) by
    :class:`~cylinder_hydro.wave_analysis.RegularWaveEstimator` when
    ``max_components`` is 1, a sum of tones by
-   :func:`~cylinder_hydro.wave_analysis.decompose_window` otherwise;
-2. the identified encounter frequencies are turned into intrinsic ones for the
-   model's current, giving an :class:`~cylinder_hydro.waves.IncidentWave`;
-3. the model steps with that wave's diffraction forcing, smoothly ramped in
-   when the model starts from rest, as :func:`cylinder_hydro.coefficients.diffraction_run`
-   does, and the hull pressure is integrated to the first-order force.
+   :func:`~cylinder_hydro.wave_analysis.decompose_window` otherwise; its peak
+   frequency tunes the model (domain, absorbing conditions, damping zones);
+2. the incident field the model is forced with is a linear filter of the elevation
+   history (:mod:`cylinder_hydro.incident_filter`): kernels designed once per model,
+   the samples not yet received (the kernels are not causal) filled in by a linear
+   predictor refitted in a worker thread and cross-faded between fits, so that no
+   refit or retuning puts a jump into the forcing;
+3. the model steps with that diffraction forcing, smoothly ramped in when the model
+   starts from rest, as :func:`cylinder_hydro.coefficients.diffraction_run` does, and
+   the hull pressure is integrated to the first-order force.
 
 Sample n is taken at t_n = n time_step (n = 0, 1, ...), the time axis of the
-identified phases.
+identified phases.  With ``latency`` L > 0 s the model steps round(L / time_step)
+samples behind the stream and the output after sample n is the estimate for that
+earlier sample, with its time: the kernels' future taps are then data rather than
+prediction (exact at L >= the kernels' future span, docs/irregular.md).
 
 A free body (``body="free"``) moves in sway and heave by eq. (12) of
 :mod:`cylinder_hydro.motions`, integrated by Crank-Nicolson with the added mass and
@@ -71,6 +78,15 @@ import numpy as np
 from .coefficients import Case, ramp, solve_case
 from .drift import SecondOrderForce
 from .geometry import GridSpec, Hull
+from .incident_filter import (
+    PREDICTOR_WINDOW,
+    ElevationWindow,
+    band,
+    design_kernels,
+    fit_predictor,
+    kernel_span,
+    minimum_fit_samples,
+)
 from .model import ModelSpec, TimeDomainModel, check_damping_zone
 from .motions import CrankNicolson, EquationsOfMotion
 from .wave_analysis import (
@@ -79,7 +95,7 @@ from .wave_analysis import (
     SpectralFit,
     decompose_window,
 )
-from .waves import FS_CONDITIONS, IncidentWave, intrinsic_frequency
+from .waves import FS_CONDITIONS, intrinsic_frequency
 
 BODIES = ("fixed", "free")
 _MIN_STEPS_PER_PERIOD = 8  # as RunSettings: coarser steps do not resolve a period
@@ -94,6 +110,7 @@ _JUMP_CONFIRM_S = 1.0  # s of samples a current jump must persist before it is t
 _GAP_STEPS = 20  # time steps between two arrivals beyond which a sample follows a gap
 _BURST_SPEEDUP = 4.0  # arrivals this many times faster than 1 / time_step are a burst
 _BURST_SPAN_S = 1.0  # s of nominal sample time (and >= 10 samples) a burst is judged on
+_MAX_LATENCY_S = 30.0  # s; beyond the kernels' span (a few s) latency gains nothing
 
 
 _ZERO = np.zeros(2)  # the force and motion before any model; never written to
@@ -169,6 +186,12 @@ class EstimatorConfig:
         alone); beyond the paper, so that waves of other frequencies than the tuning
         one leave the domain (:class:`~cylinder_hydro.model.ModelSpec`,
         docs/free_surface.md).
+    latency : float
+        Time (s), >= 0, the output lags the stream: the output after sample n is the
+        estimate for sample n - round(latency / time_step), with that sample's time.
+        The force depends on the wave that reaches x = 0 during the next second or
+        two; what has not arrived yet is predicted at 0, and is data at a latency of
+        the kernels' future span (docs/irregular.md has the error against latency).
     grid : GridSpec
         Panel resolution (not a node parameter).
     """
@@ -192,6 +215,7 @@ class EstimatorConfig:
     build_delay: float = 1.0
     identification_interval: float = 1.0
     damping_zone: float = 2.5
+    latency: float = 0.0
     grid: GridSpec = field(default_factory=GridSpec)
 
     def __post_init__(self):
@@ -208,6 +232,10 @@ class EstimatorConfig:
         b = self.build_delay
         if not (isinstance(b, int | float) and math.isfinite(b) and b >= 0):
             raise ValueError(f"build_delay must be finite and >= 0 s, got {b!r}")
+        lat = self.latency
+        if not (isinstance(lat, int | float) and math.isfinite(lat)
+                and 0 <= lat <= _MAX_LATENCY_S):
+            raise ValueError(f"latency must lie in [0, {_MAX_LATENCY_S}] s, got {lat!r}")
         w = self.wave_frequency
         if not (isinstance(w, int | float) and math.isfinite(w) and w >= 0):
             raise ValueError(f"wave_frequency must be finite and >= 0 rad/s, got {w!r}")
@@ -364,7 +392,9 @@ class StepOutput:
     Attributes
     ----------
     time : float
-        t_n = n time_step (s) of the sample.
+        t_m = m time_step (s) of the sample m the outputs are for: m = n -
+        round(latency / time_step) after sample n (m < 0 before the latency has
+        passed, with zero outputs).
     first_order : np.ndarray of shape (2,)
         First-order wave force [Fx, Fz] (N) on the whole length, x along the
         current and the waves, z up: the linear force of the unsteady potential,
@@ -389,12 +419,17 @@ class StepOutput:
 
 
 class _Slot:
-    """One model being stepped: its ramp, forcing buffer, second-order force and motion.
+    """One model being stepped: its kernels, ramp, forcing buffer, second-order force, motion.
 
     A free body steps two copies of the model (same matrices and factorisation): the
     restrained one gives the exciting force that drives eq. (12) (Crank-Nicolson), the
     coupled one adds that motion's body condition, so that its potential is incident +
     diffracted + radiated, as the second pass of :func:`cylinder_hydro.motions.coupled_run`.
+
+    The incident terms of the model (forcing on all panels, pressure at the hull points)
+    and of the second-order force (its incident fields) are one stacked kernel matrix on
+    the elevation window (:mod:`cylinder_hydro.incident_filter`), ``span`` samples on each
+    side of the sample stepped.
     """
 
     def __init__(self, key, model: TimeDomainModel, ramp_s: float,
@@ -416,50 +451,33 @@ class _Slot:
         total = self.coupled if self.coupled is not None else model
         self.second_order = SecondOrderForce(total)
         self.X, self.X_dot = np.zeros(2), np.zeros(2)
-        self._wave_source = None
-        self._wave = None
-        self.dropped: list[float] = []  # encounter frequencies (rad/s) left out of the wave
+        spec = model.spec
+        self.span = kernel_span(key[1], spec.hull.radius, spec.g, spec.dt)
+        self.band_top = band(key[1], spec.current, spec.g)
+        n, n_hull = model.grid.size, len(model.pressure.points)
+        self._parts = (n, n + n_hull)
 
-    def wave(
-        self, tones: tuple[SpectralComponent, ...], cfg: EstimatorConfig
-    ) -> IncidentWave | None:
-        """Return the incident wave of ``tones`` in this model's current, cached per tones.
+        def vectors(k, w):
+            return np.vstack([model.incident_vectors(k, w),
+                              self.second_order.incident_vectors(k, w)])
 
-        Tones no wave in this model's current can have (tau >= 1/4, or blocked) are left
-        out and listed in `dropped`; None if none is left.
-        """
-        if tones is not self._wave_source:
-            spec = self.model.spec
-            kept, w0, self.dropped = [], [], []
-            for c in tones:
-                try:
-                    w0.append(float(intrinsic_frequency(
-                        np.array([c.frequency]), spec.current, spec.g, spec.fs_condition)[0]))
-                    kept.append(c)
-                except ValueError:
-                    self.dropped.append(c.frequency)
-            self._wave = None if not kept else IncidentWave(
-                np.array([c.amplitude for c in kept]),
-                np.array(w0),
-                np.array([c.phase for c in kept]),
-                spec.current,
-                spec.g,
-                spec.fs_condition,
-            )
-            self._wave_source = tones
-        return self._wave
+        self.kernels = np.ascontiguousarray(design_kernels(
+            vectors, key[1], spec.current, spec.g, spec.fs_condition, spec.dt,
+            self.span, self.span))
 
-    def step(self, wave: IncidentWave | None, t: float):
-        """Advance one step to time t (s); return (F1 (2,) N/m, F2 (2,) N/m or None).
+    def step(self, window: np.ndarray | None):
+        """Advance one step; return (F1 (2,) N/m, F2 (2,) N/m or None).
 
-        F1 is the linear force of the unsteady potential on the body: the exciting
-        force of the restrained body, and for a free body the force of the coupled
-        field (exciting plus radiation by the motion).
+        ``window`` holds the elevation (m) ``span`` samples on each side of the sample
+        stepped, or is None before there is one (the model then steps unforced). F1 is
+        the linear force of the unsteady potential on the body: the exciting force of
+        the restrained body, and for a free body the force of the coupled field
+        (exciting plus radiation by the motion).
         """
         model = self.model
         self.forcing[:] = 0.0
         self.steps += 1
-        if wave is None:
+        if window is None:
             model.step(self.forcing)
             if self.coupled is not None:
                 self.coupled.step(self.forcing)
@@ -468,15 +486,19 @@ class _Slot:
         self.forced_steps += 1
         age = self.age
         gain = 1.0 if age >= self.ramp_s else float(ramp(age, self.ramp_s)[0])
-        model.incident_forcing(wave, t, gain, self.forcing)
-        incident_p = gain * model.incident_pressure(wave, t)
+        values = self.kernels @ window
+        if gain != 1.0:
+            values *= gain
+        n, m = self._parts
+        self.forcing += values[:n]
+        incident_p = values[n:m]
         p = model.step(self.forcing) + incident_p
         force = model.pressure.integrate(p)
         if self.coupled is not None:
             self.X, self.X_dot = self.integrator.step(force)
             model.body_forcing(self.X, self.X_dot, self.forcing)  # on top of the incident
             force = model.pressure.integrate(self.coupled.step(self.forcing) + incident_p)
-        second = self.second_order.instantaneous(wave, t, self.X, self.X_dot, gain)
+        second = self.second_order.instantaneous(values[m:], 0.0, self.X, self.X_dot)
         return force, second
 
     @property
@@ -561,6 +583,63 @@ class WaveLoadEstimator:
         self._arrivals: deque[float] = deque(maxlen=max(10, round(_BURST_SPAN_S / dt)))
         self._burst_steps = 0
         self._last_force = np.zeros(2)
+        # The incident field's elevation window and its predictor (incident_filter).
+        self._latency_steps = round(config.latency / dt)
+        self._predict_every = max(1, round(config.identification_interval / dt))
+        self._predict_history = round(PREDICTOR_WINDOW / dt)
+        longest = kernel_span(self._w_longest, config.radius, config.gravity, dt)
+        self._window = ElevationWindow(
+            self._latency_steps, self._predict_history + self._latency_steps + 2 * longest,
+            self._predict_every)
+        self._predictor = ThreadPoolExecutor(1, thread_name_prefix="wave-load-predictor")
+        self._predictor_job: Future | None = None
+        self._predictor_ready_at = 0
+        self._above_key: tuple | None = None
+        self._above: tuple[str, ...] = ()
+
+    # -- incident field ---------------------------------------------------------------
+
+    def _update_predictor(self, w_peak: float | None, warnings: list[str]) -> None:
+        """Refit the elevation predictor every identification interval, in a worker thread.
+
+        Its horizon is the kernels' future span (of the models stepped, else of the peak)
+        less the latency; none is needed when the latency covers it. A fit asked for at
+        sample n is used from n + round(build_delay / time_step) on, as a model is.
+        """
+        spans = [s.span for s in (self._active, self._pending) if s is not None]
+        if not spans and w_peak is not None:
+            cfg = self.config
+            spans = [kernel_span(w_peak, cfg.radius, cfg.gravity, cfg.time_step)]
+        horizon = max(spans, default=0) - self._latency_steps
+        received = self._n + 1
+        if horizon > 0 and received % self._predict_every == 0 \
+                and received >= minimum_fit_samples(horizon):
+            if self._predictor_job is None:
+                self._predictor_job = self._predictor.submit(
+                    fit_predictor, self._window.history(self._predict_history), horizon)
+                self._predictor_ready_at = self._n + self._delay_steps
+            else:
+                warnings.append("elevation predictor fit still running: update skipped")
+        job = self._predictor_job
+        if job is not None and self._n >= self._predictor_ready_at:
+            self._predictor_job = None  # job.result() waits for it if it is not done
+            try:
+                self._window.set_predictor(job.result())
+            except ValueError as error:
+                warnings.append(f"elevation predictor fit failed: {error}")
+
+    def _above_band(self, tones: tuple[SpectralComponent, ...], top: float,
+                    warnings: list[str]) -> None:
+        """Report the tones above the model's pass band, which the kernels filter out."""
+        key = (tones, top)
+        if self._above_key is None or self._above_key[0] is not tones \
+                or self._above_key[1] != top:
+            out = [c.frequency for c in tones if c.frequency > top]
+            self._above_key = key
+            self._above = () if not out else (
+                f"wave tones at w_e = {', '.join(f'{w:.4g}' for w in out)} rad/s above the "
+                f"model's pass band (w_e <= {top:.4g} rad/s): filtered out",)
+        warnings.extend(self._above)
 
     # -- identification ---------------------------------------------------------------
 
@@ -892,11 +971,13 @@ class WaveLoadEstimator:
         cfg = self.config
         warnings: list[str] = []
         errors: list[str] = []
-        t = self._n * cfg.time_step
+        t = (self._n - self._latency_steps) * cfg.time_step
         self._check_arrival(None if received is None else float(received), warnings)
         self._check_elevation(float(elevation), errors)
+        self._window.push(self._eta)
         tones = self._within_band(self._identify(self._eta, warnings), errors)
         w_peak = self._peak_frequency(tones)
+        self._update_predictor(w_peak, warnings)
         U = self._valid_current(float(current), tones, w_peak, errors, warnings)
         tones = self._within_breaking(tones, U, errors)
         if w_peak is not None:
@@ -905,21 +986,18 @@ class WaveLoadEstimator:
         force, second, model_current, tuning, ready = _ZERO, None, math.nan, 0.0, False
         age, X, X_dot = 0.0, _ZERO, _ZERO
         active, pending = self._active, self._pending
+        span = max((s.span for s in (active, pending) if s is not None), default=0)
+        window = self._window.window(span, span) if span else None
         if active is not None:
-            wave = active.wave(tones, cfg) if tones else None
-            if tones and active.dropped:
-                errors.append(
-                    f"wave tones at w_e = {', '.join(f'{w:.4g}' for w in active.dropped)} "
-                    f"rad/s cannot exist in the model's current U = {active.key[0]} m/s: "
-                    "left out"
-                )
-            force, second = active.step(wave, t)
+            own = None if window is None else window[span - active.span:span + active.span + 1]
+            self._above_band(tones, active.band_top, warnings)
+            force, second = active.step(own)
             model_current, tuning = active.key
-            ready, age = wave is not None and active.ramped, active.age
+            ready, age = own is not None and active.ramped, active.age
             X, X_dot = active.X, active.X_dot
         if pending is not None:
-            wave = pending.wave(tones, cfg) if tones else None
-            f_new, s_new = pending.step(wave, t)
+            own = None if window is None else window[span - pending.span:span + pending.span + 1]
+            f_new, s_new = pending.step(own)
             period = 2 * math.pi / pending.key[1]
             settle = pending.ramp_s + _SETTLE_PERIODS * period
             weight = (pending.age - settle) / (_BLEND_PERIODS * period)
@@ -998,6 +1076,8 @@ class WaveLoadEstimator:
         job = getattr(self, "_fit_job", None)
         if job is not None and self._n >= self._fit_ready_at:
             futures.append(job)
+        if self._predictor_job is not None and self._n >= self._predictor_ready_at:
+            futures.append(self._predictor_job)
         for fut in futures:
             fut.exception()  # waits; the step reports a failure
         return time.perf_counter() - start
@@ -1006,6 +1086,7 @@ class WaveLoadEstimator:
         """Stop the worker threads; pending builds and fits are dropped."""
         self._builder.shutdown(wait=False, cancel_futures=True)
         self._fitter.shutdown(wait=False, cancel_futures=True)
+        self._predictor.shutdown(wait=False, cancel_futures=True)
 
     def __enter__(self) -> WaveLoadEstimator:
         """Return the estimator itself."""

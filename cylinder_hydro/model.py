@@ -194,6 +194,15 @@ class TimeDomainModel:
             self._phasors = phasors
         return phasors
 
+    def incident_vectors(self, k: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Phasor vectors (N + n_hull, len(k)) of the forcing on all panels and the hull pressure.
+
+        For wave numbers k (rad/m) and encounter frequencies w (rad/s); the terms of
+        :meth:`incident_forcing` and :meth:`incident_pressure` are Re(V c) of a tone of
+        coefficient c (:class:`~cylinder_hydro.waves.PointPhasors`).
+        """
+        return self._incident_phasors().vectors(k, w)["all"]
+
     def _incident_terms(self, wave: IncidentWave, t: float):
         """Return (forcing on all panels, hull pressure) of ``wave`` at t (s), one array's views.
 
