@@ -21,4 +21,5 @@ wave_load_node:
     damping_zone: 2.5             # wavelengths of the tuning frequency at each end; 0 = none
     frequency_tolerance: 0.05     # relative change of the peak frequency that retunes
     max_current_jump: 0.5         # m/s; a larger change is taken once it lasts 1 s
+    latency: 0.0                  # s the outputs lag the stream (estimate for an earlier sample); 0 = forecast
     build_delay: 1.0              # s of samples a new model is built in the background

@@ -149,14 +149,19 @@ def long_run(scale: float = 1.0, steps: int = LONG_RUN_STEPS) -> dict:
             "mean_us": elapsed / steps * 1e6}
 
 
-#: The node section: a wave of 0.1 m at w0 = 3.13 rad/s (w0 sqrt(R/g) = 1) or a 6-tone
-#: JONSWAP sea (Hs 0.2 m, Tp 2 s) in U = 0.2 m/s, default EstimatorConfig (20 Hz,
-#: identified wave, drift on, default grid); steps after warm-up, then timed.
+#: The node section: a wave of 0.1 m at w0 = 3.13 rad/s (w0 sqrt(R/g) = 1), a 6-tone
+#: JONSWAP sea (Hs 0.2 m, Tp 2 s), or with ``max_components`` 50 an irregular one of 200
+#: random-phase tones (the same spectrum, 0.45-1.75 of the peak), in U = 0.2 m/s, default
+#: EstimatorConfig (20 Hz, identified wave, drift on, default grid); steps after
+#: warm-up, then timed. Latency 2 s is one peak period.
 NODE_CASES = (
     ("fixed regular", {"body": "fixed"}),
     ("free regular", {"body": "free"}),
     ("fixed JONSWAP 6 tones", {"body": "fixed", "max_components": 6}),
     ("fixed regular, refit every sample", {"body": "fixed", "identification_interval": 0.05}),
+    ("fixed irregular 50 tones", {"body": "fixed", "max_components": 50}),
+    ("fixed irregular 50 tones, latency Tp", {"body": "fixed", "max_components": 50,
+                                              "latency": 2.0}),
 )
 NODE_WARMUP, NODE_STEPS = 1500, 2000
 _NODE_U = 0.2
@@ -164,8 +169,10 @@ _NODE_U = 0.2
 
 def _node_elevation(config, n: int, current: float = _NODE_U) -> np.ndarray:
     t = np.arange(n) * config.time_step
+    wp = 2 * np.pi / 2.0
     comps = regular(0.1, 3.13) if config.max_components == 1 else \
-        jonswap(0.2, 2.0, n_components=6, seed=1)
+        jonswap(0.2, 2.0, n_components=6, seed=1) if config.max_components < 50 else \
+        jonswap(0.2, 2.0, n_components=200, w_min=0.45 * wp, w_max=1.75 * wp, seed=1)
     return elevation(comps, t, current)
 
 

@@ -179,7 +179,13 @@ def _drift(args) -> int:
 
 
 def _figures(args) -> int:
-    from .figures import coefficient_figures, drift_figures, near_far_figure, run_length_figure
+    from .figures import (
+        coefficient_figures,
+        drift_figures,
+        irregular_figure,
+        near_far_figure,
+        run_length_figure,
+    )
 
     for path in coefficient_figures(args.out, points=args.points, jobs=args.jobs):
         print(path)
@@ -187,6 +193,7 @@ def _figures(args) -> int:
         print(path)
     print(near_far_figure(args.out, jobs=args.jobs))
     print(run_length_figure(args.out, jobs=args.jobs))
+    print(irregular_figure(args.out))
     return 0
 
 

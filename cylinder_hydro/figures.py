@@ -270,3 +270,86 @@ def run_length_figure(out: str | Path, jobs: int = 0) -> Path:
     return _save(fig, ax, "Near field / momentum flux at Fn = 0.14, by fit window",
                  "near / far", out / "drift_run_length.png",
                  xlabel="last period of the 3-period fit window", legend="lower left")
+
+
+def offline_exciting_forces(omegas, current: float = 0.0) -> np.ndarray:
+    """Exciting forces [F1, F3] / a (N/m per m) by offline diffraction runs, shape (2, n).
+
+    One :func:`~cylinder_hydro.coefficients.diffraction_run` per encounter frequency
+    (rad/s) in ``omegas``, its own model and step (1/50 of the period), fitted as
+    :func:`~cylinder_hydro.coefficients.solve_case` fits it.
+    """
+    from .coefficients import _fit_window, diffraction_run, settled_fit
+    from .model import TimeDomainModel
+    from .waves import intrinsic_frequency
+
+    out = []
+    for w in omegas:
+        w0 = float(intrinsic_frequency(np.array([w]), current, 9.81)[0])
+        case = Case(omega0=w0, current=current)
+        t, F = diffraction_run(TimeDomainModel(case.model_spec()), case, case.incident_wave(1.0))
+        win = _fit_window(case, len(t))
+        out.append(settled_fit(t[win], F[win], case.omega_e, "diffraction")[1])
+    return np.array(out).T
+
+
+def irregular_figure(out: str | Path, tp: float = 2.24, seed: int = 1) -> Path:
+    """Write an irregular-sea run of the node's estimator: elevation, force, superposition.
+
+    A JONSWAP sea (Hs 0.1 m, gamma 3.3, 200 random-phase tones in 0.45-1.75 of the
+    peak frequency) at U = 0 on the fixed body, the estimator at latency 0 and at one
+    peak period, against the superposition of offline exciting forces at the tones'
+    frequencies (diffraction runs on 16 frequencies, interpolated).  Returns the path.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .loads import EstimatorConfig, WaveLoadEstimator
+    from .wave_signals import elevation, jonswap
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    dt, duration, wp = 0.05, 90.0, 2 * np.pi / tp
+    comps = jonswap(0.1, tp, 3.3, 200, 0.45 * wp, 1.75 * wp, seed=seed)
+    t = dt * np.arange(round(duration / dt))
+    eta = elevation(comps, t)
+    w = np.array([c.w0 for c in comps])
+    grid = np.linspace(w.min(), w.max(), 16)
+    F = offline_exciting_forces(grid)
+    H = np.array([np.interp(w, grid, f.real) + 1j * np.interp(w, grid, f.imag) for f in F])
+    a = np.array([c.amplitude * np.exp(1j * c.phase) for c in comps])
+    reference = np.einsum("jk,k,tk->tj", H, a, np.exp(1j * np.outer(t, w))).real
+    runs = {}
+    for latency in (0.0, tp):
+        config = EstimatorConfig(time_step=dt, max_components=4, latency=latency)
+        with WaveLoadEstimator(config) as est:
+            outs = []
+            for value in eta:
+                est.wait_for_workers()
+                outs.append(est.step(float(value), 0.0))
+        runs[latency] = outs
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    shown = t >= duration - 30.0
+    axes[0].plot(t[shown], eta[shown], "k", lw=0.8)
+    axes[0].set_ylabel(r"$\eta(0, t)$ (m)")
+    for j, (ax, name) in enumerate(zip(axes[1:], ("$F_x$ (N/m)", "$F_z$ (N/m)"), strict=True)):
+        ax.plot(t[shown], reference[shown, j], "k", lw=2.0, alpha=0.35,
+                label="superposition of offline exciting forces")
+        for latency, style in zip(runs, ("-", "--"), strict=True):
+            tt = np.array([o.time for o in runs[latency]])
+            f = np.array([o.first_order[j] for o in runs[latency]])
+            sel = tt >= duration - 30.0
+            ax.plot(tt[sel], f[sel], style, lw=0.9,
+                    label=f"node, latency {latency:.2f} s")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t (s)")
+    axes[0].set_title(f"Irregular sea at the fixed body: JONSWAP Tp = {tp} s, 200 tones, U = 0")
+    fig.tight_layout()
+    path = out / "irregular_run.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -55,27 +55,29 @@ _RIDGE = 1e-8
 
 
 def band(w_tune: float, current: float, g: float) -> tuple[float, float]:
-    """Top of the pass band (rad/s) of the kernels for a model tuned to w_tune (rad/s) in U (m/s).
+    """Return the pass band's top and the taper's end (rad/s) for a model tuned to w_tune.
 
-    :data:`BAND_TOP` times w_tune, kept below tau = 1/4 (and the blocking frequency
-    against the current) with its taper, where no incident wave exists.  The band
-    reaches down to zero: H is smooth there (the long-wave limit, a hydrostatic pressure),
-    and a taper at the low end would need kernels as long as its inverse width.
+    The top is :data:`BAND_TOP` times w_tune (rad/s), the taper ends :data:`_TAPER` of
+    it higher; in a current U (m/s) both stay below tau = U w / g = 1/4 (and the
+    blocking frequency against the current), where no incident wave exists: the top
+    at 0.8 of that limit at most, the taper's end at 0.95.  The band reaches down to
+    zero: H is smooth there (the long-wave limit, a hydrostatic pressure), and a taper
+    at the low end would need kernels as long as its inverse width.
     """
-    hi = BAND_TOP * w_tune
+    hi, top = BAND_TOP * w_tune, BAND_TOP * (1.0 + _TAPER) * w_tune
     if current != 0.0:
-        hi = min(hi, 0.9 * g / (4.0 * abs(current)) / (1.0 + _TAPER))
-    return hi
+        limit = g / (4.0 * abs(current))
+        hi, top = min(hi, 0.8 * limit), min(top, 0.95 * limit)
+    return hi, top
 
 
-def taper(w: np.ndarray, hi: float) -> np.ndarray:
-    """1 on [0, hi], raised-cosine to 0 at hi (1 + _TAPER), 0 beyond."""
+def taper(w: np.ndarray, hi: float, top: float) -> np.ndarray:
+    """Return 1 on [0, hi], a raised cosine down to 0 at top, 0 beyond (w, hi, top rad/s)."""
     w = np.asarray(w, float)
     out = np.zeros_like(w)
     out[w <= hi] = 1.0
-    b = hi * (1.0 + _TAPER)
-    high = (w > hi) & (w < b)
-    out[high] = 0.5 + 0.5 * np.cos(np.pi * (w[high] - hi) / (b - hi))
+    high = (w > hi) & (w < top)
+    out[high] = 0.5 + 0.5 * np.cos(np.pi * (w[high] - hi) / (top - hi))
     return out
 
 
@@ -121,11 +123,11 @@ def design_kernels(vectors: Callable[[np.ndarray, np.ndarray], np.ndarray], w_tu
     np.ndarray of shape (n_points, future + past + 1)
         Column i multiplies eta[m - past + i] (oldest first).
     """
-    hi = band(w_tune, current, g)
+    hi, top = band(w_tune, current, g)
     n_taps = future + past + 1
     w_nyq = math.pi / dt
     w = np.linspace(0.0, w_nyq, 8 * n_taps + 1)[1:]
-    gain = taper(w, hi)
+    gain = taper(w, hi, top)
     passing = gain > 0.0
     Hp = transfer(vectors, w[passing], current, g, fs_condition) * gain[passing]
     H = np.zeros((Hp.shape[0], len(w)), complex)
@@ -146,16 +148,17 @@ def response(kernels: np.ndarray, w: np.ndarray, dt: float, past: int) -> np.nda
     return kernels @ np.exp(-1j * np.outer(lag * dt, np.asarray(w, float)))
 
 
-def kernel_span(w_tune: float, radius: float, g: float, dt: float) -> int:
+def kernel_span(w_tune: float, current: float, radius: float, g: float, dt: float) -> int:
     """Return the samples of the kernels on each side of their sample (future = past).
 
-    Two parts: the ringing of the band's upper taper, about 8.4 / w_tune seconds (3 s at
-    w_tune = 2.8 rad/s), and the group delay R / c_g across half the hull of the wave at
-    the top of the band, c_g = g / (2 w) (0.6 s there).  Together they bring the kernel
-    error on the hull's Froude-Krylov force below 0.5 % of its largest value in the band
-    (docs/irregular.md).
+    Two parts: the ringing of the band's upper taper, 9.2 / (its width) seconds (3 s at
+    w_tune = 2.8 rad/s in still water), and the group delay R / c_g across half the hull
+    of the wave at the top of the band, c_g = g / (2 w) (0.6 s there).  Together they
+    bring the kernel error on the hull's Froude-Krylov force below 0.5 % of its largest
+    value in the band (docs/irregular.md).
     """
-    seconds = 8.4 / w_tune + radius * 2.0 * BAND_TOP * w_tune / g
+    hi, top = band(w_tune, current, g)
+    seconds = 9.2 / (top - hi) + radius * 2.0 * hi / g
     return max(1, math.ceil(seconds / dt))
 
 
@@ -166,28 +169,41 @@ _PREDICTOR_TAPS = 60
 _PREDICTOR_STRIDE = 2
 #: Ridge of the predictor's normal equations, relative to their mean diagonal.
 _PREDICTOR_RIDGE = 1e-10
+#: Frequency shift of the predictor's fit copies over the peak frequency (fit_predictor).
+PREDICTOR_SPREAD = 0.035
 
 
 def minimum_fit_samples(horizon: int) -> int:
     """Return the fewest samples :func:`fit_predictor` takes for ``horizon`` steps ahead."""
-    return (_PREDICTOR_TAPS - 1) * _PREDICTOR_STRIDE + horizon + 2 * _PREDICTOR_TAPS
+    return (_PREDICTOR_TAPS - 1) * _PREDICTOR_STRIDE + horizon + _PREDICTOR_TAPS
 
 
-def fit_predictor(samples: np.ndarray, horizon: int) -> np.ndarray:
+def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float) -> np.ndarray:
     """Direct multi-step linear predictor of the elevation, by least squares.
 
     eta[r + q] ~ sum_o P[q - 1, o] eta[r - stride o] for q = 1 .. horizon, fitted on
-    every r of ``samples`` (m, oldest first) that has its taps and targets; ridge
-    :data:`_PREDICTOR_RIDGE`.  The least-squares predictor composed with the kernels'
-    future taps is the least-squares causal filter of the field (the fit is linear in
-    its target), the floor of docs/irregular.md.
+    every r of ``samples`` that has its taps and targets, ridge :data:`_PREDICTOR_RIDGE`.
+    The least-squares predictor composed with the kernels' future taps is the
+    least-squares causal filter of the field (the fit is linear in its target), the
+    floor of docs/irregular.md.
+
+    The record is fitted together with its copies shifted in frequency by +-``spread``
+    (x cos(spread t) and x sin(spread t), times sqrt 2): fitted on a regular wave
+    alone, the predictor is exact for that wave and unbounded for any other, so that
+    a wave whose frequency starts to change would be forecast with errors of the
+    size of the wave itself; the shifted copies make it hold for frequencies within
+    the spread of those in the record.
 
     Parameters
     ----------
     samples : np.ndarray of shape (n,)
-        Elevation samples (m), n > taps span + horizon.
+        Elevation samples (m), oldest first, n >= :func:`minimum_fit_samples`.
     horizon : int
         Samples ahead, >= 1.
+    dt : float
+        Sample interval (s).
+    spread : float
+        Frequency shift of the copies (rad/s), >= 0.
 
     Returns
     -------
@@ -196,19 +212,22 @@ def fit_predictor(samples: np.ndarray, horizon: int) -> np.ndarray:
     """
     samples = np.asarray(samples, float)
     p, s = _PREDICTOR_TAPS, _PREDICTOR_STRIDE
-    span = (p - 1) * s
-    rows = np.arange(span, len(samples) - horizon)
     if len(samples) < minimum_fit_samples(horizon):
         raise ValueError(f"{len(samples)} samples are too few for a predictor of "
                          f"{p} taps and {horizon} steps ahead")
-    X = samples[rows[:, None] - s * np.arange(p)]
-    Y = samples[rows[:, None] + np.arange(1, horizon + 1)]
-    normal = X.T @ X
+    rows = np.arange((p - 1) * s, len(samples) - horizon)
+    phase = spread * dt * np.arange(len(samples))
+    normal, rhs = np.zeros((p, p)), np.zeros((p, horizon))
+    for x in (samples, math.sqrt(2.0) * np.cos(phase) * samples,
+              math.sqrt(2.0) * np.sin(phase) * samples):
+        X = x[rows[:, None] - s * np.arange(p)]
+        normal += X.T @ X
+        rhs += X.T @ x[rows[:, None] + np.arange(1, horizon + 1)]
     scale = np.trace(normal) / p
     if not scale > 0.0:
         return np.zeros((horizon, p))  # a flat record predicts itself: zero
     normal += _PREDICTOR_RIDGE * scale * np.eye(p)
-    return np.linalg.solve(normal, X.T @ Y).T
+    return np.linalg.solve(normal, rhs).T
 
 
 class ElevationWindow:

@@ -79,6 +79,7 @@ from .coefficients import Case, ramp, solve_case
 from .drift import SecondOrderForce
 from .geometry import GridSpec, Hull
 from .incident_filter import (
+    PREDICTOR_SPREAD,
     PREDICTOR_WINDOW,
     ElevationWindow,
     band,
@@ -452,8 +453,8 @@ class _Slot:
         self.second_order = SecondOrderForce(total)
         self.X, self.X_dot = np.zeros(2), np.zeros(2)
         spec = model.spec
-        self.span = kernel_span(key[1], spec.hull.radius, spec.g, spec.dt)
-        self.band_top = band(key[1], spec.current, spec.g)
+        self.span = kernel_span(key[1], spec.current, spec.hull.radius, spec.g, spec.dt)
+        self.band_top = band(key[1], spec.current, spec.g)[0]
         n, n_hull = model.grid.size, len(model.pressure.points)
         self._parts = (n, n + n_hull)
 
@@ -587,7 +588,7 @@ class WaveLoadEstimator:
         self._latency_steps = round(config.latency / dt)
         self._predict_every = max(1, round(config.identification_interval / dt))
         self._predict_history = round(PREDICTOR_WINDOW / dt)
-        longest = kernel_span(self._w_longest, config.radius, config.gravity, dt)
+        longest = kernel_span(self._w_longest, 0.0, config.radius, config.gravity, dt)
         self._window = ElevationWindow(
             self._latency_steps, self._predict_history + self._latency_steps + 2 * longest,
             self._predict_every)
@@ -609,17 +610,9 @@ class WaveLoadEstimator:
         spans = [s.span for s in (self._active, self._pending) if s is not None]
         if not spans and w_peak is not None:
             cfg = self.config
-            spans = [kernel_span(w_peak, cfg.radius, cfg.gravity, cfg.time_step)]
+            spans = [kernel_span(w_peak, self._current or 0.0, cfg.radius, cfg.gravity,
+                                 cfg.time_step)]
         horizon = max(spans, default=0) - self._latency_steps
-        received = self._n + 1
-        if horizon > 0 and received % self._predict_every == 0 \
-                and received >= minimum_fit_samples(horizon):
-            if self._predictor_job is None:
-                self._predictor_job = self._predictor.submit(
-                    fit_predictor, self._window.history(self._predict_history), horizon)
-                self._predictor_ready_at = self._n + self._delay_steps
-            else:
-                warnings.append("elevation predictor fit still running: update skipped")
         job = self._predictor_job
         if job is not None and self._n >= self._predictor_ready_at:
             self._predictor_job = None  # job.result() waits for it if it is not done
@@ -627,6 +620,16 @@ class WaveLoadEstimator:
                 self._window.set_predictor(job.result())
             except ValueError as error:
                 warnings.append(f"elevation predictor fit failed: {error}")
+        received = self._n + 1
+        if horizon > 0 and received % self._predict_every == 0 \
+                and received >= minimum_fit_samples(horizon):
+            if self._predictor_job is None:
+                self._predictor_job = self._predictor.submit(
+                    fit_predictor, self._window.history(self._predict_history), horizon,
+                    self.config.time_step, PREDICTOR_SPREAD * (w_peak or self._w_longest))
+                self._predictor_ready_at = self._n + self._delay_steps
+            else:
+                warnings.append("elevation predictor fit still running: update skipped")
 
     def _above_band(self, tones: tuple[SpectralComponent, ...], top: float,
                     warnings: list[str]) -> None:

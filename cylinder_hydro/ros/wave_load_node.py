@@ -43,6 +43,7 @@ from collections import deque
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
@@ -89,6 +90,10 @@ FLOAT_PARAMETERS = {
     ),
     "max_current_jump": (
         0.5, 1e-3, 100.0, "a current change beyond this (m/s) is taken once it lasts 1 s"
+    ),
+    "latency": (
+        0.0, 0.0, 30.0, "lag of the outputs (s): the wrench after sample n is the estimate"
+        " for sample n - round(latency / time_step), stamped with its time; 0 = forecast"
     ),
     "build_delay": (
         1.0, 0.0, 60.0, "sample time (s) a new model gets in the background before it is"
@@ -257,7 +262,10 @@ class WaveLoadNode(Node):
         self.samples += 1
         self.last_output = out
         self.latencies.append(out.diagnostics.latency)
-        stamp = now.to_msg()
+        # The outputs are for sample m = n - latency steps: stamped with that sample's time.
+        lag_ns = round(self.estimator.config.latency / self.estimator.config.time_step) \
+            * round(self.estimator.config.time_step * 1e9)
+        stamp = (now - Duration(nanoseconds=lag_ns)).to_msg() if lag_ns else now.to_msg()
         first = _wrench(self._msg_first, stamp, self.frame_id, out.first_order)
         self._pub_first.publish(first)
         self._record(self._pub_first, first, now.nanoseconds)

@@ -1,0 +1,227 @@
+"""The node's estimator in irregular and slowly changing seas, U = 0, against the reference.
+
+The estimator's incident field is a linear filter of the elevation stream
+(cylinder_hydro.incident_filter). Its first-order force is scored against the linear
+answer built from the independent multipole solution (test/reference): for a sum of
+random-phase tones the superposition of the reference's complex exciting forces (or
+RAOs), for a chirp or an amplitude step the elevation's Fourier transform times the
+same transfer function. Scores are taken after the warm-up: the identification window,
+the model's build, its ramp and 15 s more.
+
+Quick cases run by default; the sweep over spectra, peaks, seeds and the free body is
+`-m slow`.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from reference.frequency_domain import solve
+
+from cylinder_hydro import wave_signals as ws
+from cylinder_hydro.coefficients import harmonic_fit
+from cylinder_hydro.figures import offline_exciting_forces
+from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
+
+G = 9.81
+DT = 0.05
+HS = 0.1  # m: far below breaking at every component
+WARM_AGE = 15.0  # s the output model has been forced before its force is scored
+
+
+def _transfer(w, attrs=("exciting_force_sway", "exciting_force_heave")):
+    """Return the reference's transfer functions at frequencies w (rad/s), (len(attrs), len(w)).
+
+    Solved on 48 frequencies across the band and interpolated linearly in re and im.
+    """
+    grid = np.linspace(0.97 * np.min(w), 1.03 * np.max(w), 48)
+    solved = [solve(x / math.sqrt(G)) for x in grid]
+    out = []
+    for attr in attrs:
+        f = np.array([getattr(r, attr) for r in solved])
+        out.append(np.interp(w, grid, f.real) + 1j * np.interp(w, grid, f.imag))
+    return np.array(out)
+
+
+def _run(eta, body="fixed", latency=0.0, max_components=4):
+    """Step an estimator through the elevation samples; return its outputs."""
+    config = EstimatorConfig(time_step=DT, max_components=max_components, latency=latency,
+                             body=body)
+    outputs = []
+    with WaveLoadEstimator(config) as est:
+        for value in eta:
+            est.wait_for_workers()  # as real time gives the workers time: outputs unchanged
+            outputs.append(est.step(float(value), 0.0))
+    return outputs
+
+
+def _scored(outputs):
+    return [o for o in outputs if o.diagnostics.ready and o.diagnostics.wave_age > WARM_AGE]
+
+
+def _errors(estimate, reference):
+    """Normalised rms error and largest deviation over the rms error, per column."""
+    e = estimate - reference
+    rms = np.sqrt(np.mean(e**2, axis=0))
+    return rms / np.std(reference, axis=0), np.max(np.abs(e), axis=0) / rms
+
+
+def _sea(tp, gamma, seed, duration):
+    """Elevation samples and components of a JONSWAP sea, 200 tones in 0.45-1.75 of the peak."""
+    wp = 2 * math.pi / tp
+    comps = ws.jonswap(HS, tp, gamma, 200, 0.45 * wp, 1.75 * wp, seed=seed)
+    t = DT * np.arange(round(duration / DT))
+    return comps, ws.elevation(comps, t)
+
+
+def _superposition(comps, t, transfer):
+    """sum_k Re(H_k a_k exp(i (w_k t + p_k))) of each row of transfer (len(t), n_rows)."""
+    a = np.array([c.amplitude * np.exp(1j * c.phase) for c in comps])
+    w = np.array([c.w0 for c in comps])
+    return np.einsum("jk,k,tk->tj", transfer, a, np.exp(1j * np.outer(t, w))).real
+
+
+def irregular_force_errors(tp, gamma, seed, latency, duration=90.0):
+    """(nrms, max / rms) of [Fx, Fz], fixed body, against the superposed reference."""
+    comps, eta = _sea(tp, gamma, seed, duration)
+    scored = _scored(_run(eta, latency=latency))
+    assert len(scored) >= round(30.0 / DT)
+    t = np.array([o.time for o in scored])
+    force = np.array([o.first_order for o in scored])
+    reference = _superposition(comps, t, _transfer(np.array([c.w0 for c in comps])))
+    return _errors(force, reference)
+
+
+@pytest.mark.parametrize("latency", [0.0, 2.24])
+def test_irregular_sea_force_matches_the_superposed_reference(latency):
+    # JONSWAP gamma 3.3 at Tp = 2.24 s (peak w sqrt(R/g) = 0.89), 200 random-phase tones.
+    nrms, peak = irregular_force_errors(2.24, 3.3, seed=1, latency=latency)
+    assert np.all(nrms <= (0.10 if latency == 0.0 else 0.02)), nrms
+    assert np.all(peak <= 4.0), peak  # no spikes
+
+
+def _offline_transfer(w0):
+    """Offline regular-wave exciting forces near w0 (rad/s): a function of w, (2, len(w)).
+
+    Diffraction runs (cylinder_hydro.figures.offline_exciting_forces) at 0.85-1.15 w0,
+    interpolated linearly: the regular-wave answer of the package's own method, which
+    differs from the multipole reference by its discretisation (docs/validation.md).
+    """
+    grid = np.linspace(0.85, 1.15, 7) * w0
+    F = offline_exciting_forces(grid)
+
+    def transfer(w):
+        return np.array([np.interp(w, grid, f.real) + 1j * np.interp(w, grid, f.imag)
+                         for f in F])
+
+    return transfer
+
+
+def _linear_response(eta, transfer_of):
+    """Exact linear response of each transfer function to a record of samples (DFT, padded)."""
+    n = len(eta)
+    padded = np.concatenate([eta, np.zeros(n)])
+    w = 2 * math.pi * np.fft.rfftfreq(2 * n, DT)
+    spectrum = np.fft.rfft(padded)
+    H = np.zeros((2, len(w)), complex)
+    band = (w > 0.3 * 2.8) & (w < 3 * 2.8)  # the records' content lies well inside
+    H[:, band] = transfer_of(w[band])
+    return np.fft.irfft(H * spectrum, 2 * n)[:, :n].T
+
+
+@pytest.mark.parametrize("kind", ["chirp", "step"])
+def test_slowly_changing_regular_wave_is_followed_without_spikes(kind):
+    # A chirp over +-10 % in 60 s, and an amplitude step 0.05 -> 0.08 m, at w = 2.8 rad/s,
+    # against the linear response of the offline regular-wave answer.
+    w0, a = 2.8, 0.05
+    t = DT * np.arange(round(115.0 / DT))
+    if kind == "chirp":
+        t0, sweep = 30.0, 60.0  # the frequency moves from 0.9 w0 to 1.1 w0 over [t0, t0 + 60]
+        rate = 0.2 * w0 / sweep
+        tau = np.clip(t - t0, 0.0, sweep)
+        phase = 0.9 * w0 * t + 0.5 * rate * tau**2 + rate * sweep * np.maximum(t - t0 - sweep, 0)
+        eta = a * np.cos(phase)
+    else:
+        t0 = 55.0
+        eta = np.where(t < t0, a, 0.08) * np.cos(w0 * t)
+    outputs = _run(eta, max_components=1)
+    reference = _linear_response(eta, _offline_transfer(w0))
+    end = t[-1] - 5.0  # the reference's last seconds miss the record's continuation
+    warm = [o for o in _scored(outputs) if o.time < end]
+    index = np.round(np.array([o.time for o in warm]) / DT).astype(int)
+    force, ref = np.array([o.first_order for o in warm]), reference[index]
+    scale = np.max(np.abs(ref), axis=0)
+    after = index * DT >= t0 + 20.0  # one identification window (20 s) after the change
+    assert np.sum(after) >= round(15.0 / DT)
+    if kind == "chirp":
+        # Within 2 % of the force amplitude, before the sweep (the kernels reach 4 s ahead)
+        # and after it, of the offline regular-wave answer at each frequency.
+        away = after | (index * DT < t0 - 5.0)
+        deviation = np.max(np.abs(force[away] - ref[away]), axis=0) / scale
+    else:
+        # The regular-wave answer of the same estimator, fitted before the step (where it
+        # is stationary), scaled to the new amplitude: within 2 % of it after the step.
+        before = (index * DT < t0 - 5.0)
+        assert np.sum(before) >= round(10.0 / DT)
+        _, f_hat = harmonic_fit(index[before] * DT, force[before], w0)
+        answer = (0.08 / a) * (f_hat[None, :] * np.exp(1j * w0 * DT * index[after, None])).real
+        deviation = np.max(np.abs(force[after] - answer), axis=0) / np.max(np.abs(answer), axis=0)
+    assert np.all(deviation <= 0.02), deviation
+    # No spikes: the force never leaves the band of the right answer by more than 5 % of
+    # its amplitude, the change included (at latency 0 a step cannot be foreseen: until it
+    # is in the data the force follows the old amplitude, inside that band).
+    assert np.all(np.max(np.abs(force), axis=0) <= 1.05 * scale), np.abs(force).max(axis=0)
+    if kind == "chirp":  # a slow chirp is predictable: followed throughout
+        worst = np.max(np.abs(force - ref), axis=0) / scale
+        assert np.all(worst <= 0.05), worst
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gamma", [1.0, 3.3])  # gamma 1 is the Pierson-Moskowitz spectrum
+@pytest.mark.parametrize("peak", [0.6, 0.9, 1.2])  # w_p sqrt(R/g)
+@pytest.mark.parametrize("seed", [2, 3])
+@pytest.mark.parametrize("latency_periods", [0.0, 1.0])
+def test_irregular_sea_sweep(gamma, peak, seed, latency_periods):
+    tp = 2 * math.pi / (peak * math.sqrt(G))
+    nrms, ratio = irregular_force_errors(tp, gamma, seed, latency_periods * tp)
+    assert np.all(nrms <= (0.10 if latency_periods == 0.0 else 0.02)), nrms
+    assert np.all(ratio <= 4.0), ratio
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("latency", [0.0, 2.24])
+def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
+    comps, eta = _sea(2.24, 3.3, 1, 100.0)
+    scored = _scored(_run(eta, body="free", latency=latency))
+    t = np.array([o.time for o in scored])
+    motion = np.array([o.motion.position for o in scored])
+    raos = _transfer(np.array([c.w0 for c in comps]), ("rao_sway", "rao_heave"))
+    nrms, ratio = _errors(motion, _superposition(comps, t, raos))
+    assert np.all(nrms <= (0.10 if latency == 0.0 else 0.02)), nrms
+    assert np.all(ratio <= 4.0), ratio
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("body", ["fixed", "free"])
+def test_irregular_sea_mean_drift_is_the_sum_over_components(body):
+    # 100 tones spaced dw apart: over a drift window of the record's period 2 pi / dw every
+    # cross-frequency product averages to zero exactly, so the mean drift is
+    # sum_k a_k^2 D(w_k), D the reference's regular-wave drift per amplitude squared.
+    tp, wp, n_tones = 2.24, 2 * math.pi / 2.24, 100
+    comps = ws.jonswap(HS, tp, 3.3, n_tones, 0.45 * wp, 1.75 * wp, seed=1)
+    period = 2 * math.pi / (1.3 * wp / n_tones)
+    t = DT * np.arange(round((45.0 + period) / DT) + 5)
+    eta = ws.elevation(comps, t)
+    config = EstimatorConfig(time_step=DT, max_components=4, body=body,
+                             drift_window=round(period / DT) * DT)
+    with WaveLoadEstimator(config) as est:
+        for value in eta:
+            est.wait_for_workers()
+            out = est.step(float(value), 0.0)
+    assert out.diagnostics.ready and out.drift is not None
+    w = np.array([c.w0 for c in comps])
+    grid = np.linspace(0.97 * w.min(), 1.03 * w.max(), 48)
+    drift = np.interp(w, grid, [getattr(solve(x / math.sqrt(G)), f"drift_force_{body}")
+                                for x in grid])
+    expected = np.sum(np.array([c.amplitude for c in comps]) ** 2 * drift)
+    assert out.drift[0] == pytest.approx(expected, rel=0.05)
