@@ -322,6 +322,35 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
             "ready": bool(ready)}
 
 
+def node_worker_jobs(repeats: int = 3) -> dict:
+    """Wall time (s) of the per-refit worker jobs of an irregular sea, and their budget.
+
+    The 50-tone decomposition of a 20 s window and the elevation predictor's fit (40 s of
+    samples, the horizon of a model tuned to the 2 s peak), each the largest of
+    ``repeats`` runs on this thread. A step waits for neither when each takes less than
+    its budget, the ``build_delay`` of samples that a real-time stream gives it.
+    """
+    from .incident_filter import PREDICTOR_SPREAD, PREDICTOR_WINDOW, fit_predictor, kernel_span
+    from .loads import EstimatorConfig
+    from .wave_analysis import decompose_window
+
+    config = EstimatorConfig(max_components=50)
+    dt, wp = config.time_step, 2 * np.pi / 2.0
+    eta = _node_elevation(config, round(PREDICTOR_WINDOW / dt), 0.0)
+    window = eta[-round(config.identification_window / dt):]
+    horizon = kernel_span(wp, 0.0, config.radius, config.gravity, dt)
+
+    def decomposition():
+        decompose_window(window, dt, 0.0, config.max_components)
+
+    def predictor():
+        fit_predictor(eta, horizon, dt, PREDICTOR_SPREAD * wp)
+
+    return {"decomposition_s": float(max(_timeit(decomposition, repeats))),
+            "predictor_fit_s": float(max(_timeit(predictor, repeats))),
+            "budget_s": round(config.build_delay / dt) * dt}
+
+
 def node_figures() -> dict:
     """Measure the node section: :data:`NODE_CASES`, the ROS callback, the current switch."""
     cases = node_cases()
@@ -335,7 +364,9 @@ def node_figures() -> dict:
           file=sys.stderr)
     switch = [node_switch("fixed"), node_switch("free")]
     print("  node: current switch measured", file=sys.stderr)
-    return {"cases": cases, "callback": callback, "switch": switch}
+    jobs = node_worker_jobs()
+    print("  node: worker jobs measured", file=sys.stderr)
+    return {"cases": cases, "callback": callback, "switch": switch, "worker_jobs": jobs}
 
 
 def sweep_seconds(jobs: int, points: int) -> float:
@@ -441,6 +472,10 @@ def main(args) -> int:
                   f" {sw['build_s']:.3f} s (budget {sw['budget_s']:.2f} s), largest step"
                   f" {sw['max_step_us']:.0f} us over {sw['switch_steps']} steps"
                   f" (one sample {sw['time_step_us']:.0f} us)")
+        jobs = res["node"]["worker_jobs"]
+        print(f"irregular sea, worker jobs per refit: 50-tone decomposition"
+              f" {jobs['decomposition_s']:.3f} s, predictor fit {jobs['predictor_fit_s']:.3f} s"
+              f" (budget {jobs['budget_s']:.2f} s each)")
     for jobs, secs in res["sweep_s"].items():
         print(f"Figs. 3-10 sweep ({res['sweep_cases']} cases) on {jobs} process(es): {secs:.1f} s")
     print(f"peak RSS: {res['peak_rss_mb']:.0f} MB"
