@@ -38,6 +38,7 @@ group velocity of the slower outgoing wave (:func:`drift_periods`).
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, replace
 
@@ -351,6 +352,15 @@ class SecondOrderForce:
         )
         self._vectors = None  # the last PointPhasors vectors, and the fields' V of them
         self._field_vectors = None
+
+    def bound_to(self, model: TimeDomainModel) -> SecondOrderForce:
+        """Return this force on another model of the same operators (a copy of the model).
+
+        Everything assembled is shared; only the state read at each step is ``model``'s.
+        """
+        out = copy.copy(self)
+        out.model = model
+        return out
 
     def incident_vectors(self, k: np.ndarray, w: np.ndarray) -> np.ndarray:
         """Phasor vectors (n_fields, len(k)) of the fields' incident part (PointPhasors).

@@ -419,6 +419,35 @@ class StepOutput:
     diagnostics: Diagnostics
 
 
+class _IncidentParts:
+    """A model's incident kernels and second-order force, built with it in the worker thread.
+
+    The incident terms of the model (forcing on all panels, pressure at the hull points)
+    and of the second-order force (its incident fields) are one stacked kernel matrix on
+    the elevation window (:mod:`cylinder_hydro.incident_filter`), ``span`` samples on each
+    side of the sample stepped; ``band_top`` (rad/s) is the top of its pass band.
+    Designing them takes a good part of a second, so they are never made on the stepping
+    path.
+    """
+
+    def __init__(self, model: TimeDomainModel):
+        spec = model.spec
+        w_tune = spec.omega_e
+        self.second_order = SecondOrderForce(model)
+        self.span = kernel_span(w_tune, spec.current, spec.hull.radius, spec.g, spec.dt)
+        self.band_top = band(w_tune, spec.current, spec.g)[0]
+        n, n_hull = model.grid.size, len(model.pressure.points)
+        self.parts = (n, n + n_hull)
+        second_order = self.second_order
+
+        def vectors(k, w):
+            return np.vstack([model.incident_vectors(k, w), second_order.incident_vectors(k, w)])
+
+        self.kernels = np.ascontiguousarray(design_kernels(
+            vectors, w_tune, spec.current, spec.g, spec.fs_condition, spec.dt,
+            self.span, self.span))
+
+
 class _Slot:
     """One model being stepped: its kernels, ramp, forcing buffer, second-order force, motion.
 
@@ -426,15 +455,11 @@ class _Slot:
     restrained one gives the exciting force that drives eq. (12) (Crank-Nicolson), the
     coupled one adds that motion's body condition, so that its potential is incident +
     diffracted + radiated, as the second pass of :func:`cylinder_hydro.motions.coupled_run`.
-
-    The incident terms of the model (forcing on all panels, pressure at the hull points)
-    and of the second-order force (its incident fields) are one stacked kernel matrix on
-    the elevation window (:mod:`cylinder_hydro.incident_filter`), ``span`` samples on each
-    side of the sample stepped.
+    The incident field comes from the model's :class:`_IncidentParts`.
     """
 
     def __init__(self, key, model: TimeDomainModel, ramp_s: float,
-                 eom: EquationsOfMotion | None = None):
+                 eom: EquationsOfMotion | None, incident: _IncidentParts):
         self.key = key
         self.model = model
         model.stepper.reset()
@@ -449,22 +474,11 @@ class _Slot:
             self.coupled.stepper = copy.copy(model.stepper)
             self.coupled.stepper.reset()  # new state arrays, shared D1 factors
             self.integrator = CrankNicolson(eom, model.spec.dt)
-        total = self.coupled if self.coupled is not None else model
-        self.second_order = SecondOrderForce(total)
+        self.second_order = incident.second_order if self.coupled is None \
+            else incident.second_order.bound_to(self.coupled)
         self.X, self.X_dot = np.zeros(2), np.zeros(2)
-        spec = model.spec
-        self.span = kernel_span(key[1], spec.current, spec.hull.radius, spec.g, spec.dt)
-        self.band_top = band(key[1], spec.current, spec.g)[0]
-        n, n_hull = model.grid.size, len(model.pressure.points)
-        self._parts = (n, n + n_hull)
-
-        def vectors(k, w):
-            return np.vstack([model.incident_vectors(k, w),
-                              self.second_order.incident_vectors(k, w)])
-
-        self.kernels = np.ascontiguousarray(design_kernels(
-            vectors, key[1], spec.current, spec.g, spec.fs_condition, spec.dt,
-            self.span, self.span))
+        self.span, self.band_top = incident.span, incident.band_top
+        self.kernels, self._parts = incident.kernels, incident.parts
 
     def step(self, window: np.ndarray | None):
         """Advance one step; return (F1 (2,) N/m, F2 (2,) N/m or None).
@@ -877,17 +891,21 @@ class WaveLoadEstimator:
         )
 
     def _build(self, key: tuple[float, float]):
-        """Assemble the model of ``key``; for a free body also its eq. (12) (worker thread)."""
+        """Assemble the model of ``key``, its incident kernels, for a free body eq. (12).
+
+        In the worker thread: all of it takes a good part of a second.
+        """
         model = TimeDomainModel(self._spec(key))
+        incident = _IncidentParts(model)
         if self.config.body == "fixed":
-            return model, None
+            return model, None, incident
         cfg, spec = self.config, model.spec
         w0 = intrinsic_frequency(np.array([key[1]]), key[0], cfg.gravity, cfg.fs_condition)
         case = Case(omega0=float(w0[0]), current=key[0], hull=spec.hull,
                     fs_condition=cfg.fs_condition, rho=cfg.density, g=cfg.gravity,
                     grid=cfg.grid)
         # solve_case runs at its own step, 1/50 of the period, on a model of its own.
-        return model, EquationsOfMotion.from_coefficients(solve_case(case), model)
+        return model, EquationsOfMotion.from_coefficients(solve_case(case), model), incident
 
     def _target(self, U: float, w_peak: float) -> tuple[float, float]:
         """Return the model key for current U and peak frequency w_peak, reusing close tunings."""
@@ -934,7 +952,7 @@ class WaveLoadEstimator:
         if self._n < self._ready_at[target]:
             return  # not before its sample, done or not: outputs independent of timing
         try:
-            model, eom = fut.result()
+            model, eom, incident = fut.result()
         except ValueError as error:
             self._failed[target] = str(error)
             del self._models[target], self._ready_at[target]
@@ -942,7 +960,7 @@ class WaveLoadEstimator:
             warnings.append(f"model for U = {target[0]} m/s, w = {target[1]:.4g} rad/s: {error}")
             return
         ramp_s = self.config.ramp_periods * 2 * math.pi / target[1]
-        self._pending = _Slot(target, model, ramp_s, eom)
+        self._pending = _Slot(target, model, ramp_s, eom, incident)
         if active is None:
             self._active, self._pending, self._pending_key = self._pending, None, None
 
