@@ -276,11 +276,6 @@ class ElevationWindow:
         """Return the last n samples (m), oldest first (fewer if fewer have arrived); a copy."""
         return self._buffer[max(0, self._end - n):self._end].copy()
 
-    @property
-    def horizon(self) -> int:
-        """Samples ahead the current predictor reaches (0 without one)."""
-        return 0 if self._new is None else self._new.shape[0]
-
     def set_predictor(self, P: np.ndarray) -> None:
         """Start the cross-fade to predictor P (horizon, taps) from the one in use."""
         if self._new is not None and self._fading < self.fade:
