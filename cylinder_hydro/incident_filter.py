@@ -166,6 +166,7 @@ def kernel_span(w_tune: float, current: float, radius: float, g: float, dt: floa
 PREDICTOR_WINDOW = 40.0
 #: Past taps of the predictor, and their spacing (samples): 6 s of history at 0.05 s.
 _PREDICTOR_TAPS = 60
+_PREDICTOR_MIN_TAPS = 10
 _PREDICTOR_STRIDE = 2
 #: Ridge of the predictor's normal equations, relative to their mean diagonal.
 _PREDICTOR_RIDGE = 1e-10
@@ -173,9 +174,27 @@ _PREDICTOR_RIDGE = 1e-10
 PREDICTOR_SPREAD = 0.035
 
 
+def _taps(n_samples: int, horizon: int) -> int:
+    """Most taps, up to :data:`_PREDICTOR_TAPS`, whose fit on n_samples has rows for them.
+
+    The rows of the fit (with the two shifted copies, three per sample that has its taps
+    and targets) must at least number the taps.
+    """
+    s = _PREDICTOR_STRIDE
+    return min(_PREDICTOR_TAPS, int((n_samples - horizon + s) // (s + 1.0 / 3.0)))
+
+
 def minimum_fit_samples(horizon: int) -> int:
-    """Return the fewest samples :func:`fit_predictor` takes for ``horizon`` steps ahead."""
-    return (_PREDICTOR_TAPS - 1) * _PREDICTOR_STRIDE + horizon + _PREDICTOR_TAPS
+    """Return the fewest samples :func:`fit_predictor` takes for ``horizon`` steps ahead.
+
+    Enough for :data:`_PREDICTOR_MIN_TAPS` taps: a short record is fitted with fewer taps
+    (an early, rougher predictor; exact all the same for a regular wave), so that the
+    model is forced a few seconds after the start.
+    """
+    n = horizon + (_PREDICTOR_MIN_TAPS - 1) * _PREDICTOR_STRIDE
+    while _taps(n, horizon) < _PREDICTOR_MIN_TAPS:
+        n += 1
+    return n
 
 
 def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float) -> np.ndarray:
@@ -207,11 +226,12 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float) -
 
     Returns
     -------
-    np.ndarray of shape (horizon, _PREDICTOR_TAPS)
-        Column o multiplies eta[r - stride o].
+    np.ndarray of shape (horizon, taps)
+        Column o multiplies eta[r - stride o]; taps is :data:`_PREDICTOR_TAPS`, or fewer
+        for a short record (at least :data:`_PREDICTOR_MIN_TAPS`).
     """
     samples = np.asarray(samples, float)
-    p, s = _PREDICTOR_TAPS, _PREDICTOR_STRIDE
+    p, s = _taps(len(samples), horizon), _PREDICTOR_STRIDE
     if len(samples) < minimum_fit_samples(horizon):
         raise ValueError(f"{len(samples)} samples are too few for a predictor of "
                          f"{p} taps and {horizon} steps ahead")
@@ -276,6 +296,11 @@ class ElevationWindow:
         """Return the last n samples (m), oldest first (fewer if fewer have arrived); a copy."""
         return self._buffer[max(0, self._end - n):self._end].copy()
 
+    @property
+    def predicting(self) -> bool:
+        """Whether a predictor has been set."""
+        return self._new is not None
+
     def set_predictor(self, P: np.ndarray) -> None:
         """Start the cross-fade to predictor P (horizon, taps) from the one in use."""
         if self._new is not None and self._fading < self.fade:
@@ -291,10 +316,10 @@ class ElevationWindow:
         b = self._fading / self.fade
         if old is None or b >= 1.0:
             return new
-        q = max(new.shape[0], old.shape[0])
-        out = np.zeros((q, new.shape[1]))
-        out[:new.shape[0]] += b * new
-        out[:old.shape[0]] += (1.0 - b) * old
+        q, p = max(new.shape[0], old.shape[0]), max(new.shape[1], old.shape[1])
+        out = np.zeros((q, p))
+        out[:new.shape[0], :new.shape[1]] += b * new
+        out[:old.shape[0], :old.shape[1]] += (1.0 - b) * old
         return out
 
     def window(self, past: int, future: int) -> np.ndarray | None:

@@ -627,6 +627,22 @@ class WaveLoadEstimator:
             spans = [kernel_span(w_peak, self._current or 0.0, cfg.radius, cfg.gravity,
                                  cfg.time_step)]
         horizon = max(spans, default=0) - self._latency_steps
+        self._take_predictor(warnings)
+        received = self._n + 1
+        first = not self._window.predicting  # the first fit at once: forcing waits for it
+        if horizon > 0 and (first or received % self._predict_every == 0) \
+                and received >= minimum_fit_samples(horizon):
+            if self._predictor_job is None:
+                self._predictor_job = self._predictor.submit(
+                    fit_predictor, self._window.history(self._predict_history), horizon,
+                    self.config.time_step, PREDICTOR_SPREAD * (w_peak or self._w_longest))
+                self._predictor_ready_at = self._n + self._delay_steps
+            elif not first:
+                warnings.append("elevation predictor fit still running: update skipped")
+        self._take_predictor(warnings)
+
+    def _take_predictor(self, warnings: list[str]) -> None:
+        """Hand a predictor fit due at this sample to the elevation window."""
         job = self._predictor_job
         if job is not None and self._n >= self._predictor_ready_at:
             self._predictor_job = None  # job.result() waits for it if it is not done
@@ -634,16 +650,6 @@ class WaveLoadEstimator:
                 self._window.set_predictor(job.result())
             except ValueError as error:
                 warnings.append(f"elevation predictor fit failed: {error}")
-        received = self._n + 1
-        if horizon > 0 and received % self._predict_every == 0 \
-                and received >= minimum_fit_samples(horizon):
-            if self._predictor_job is None:
-                self._predictor_job = self._predictor.submit(
-                    fit_predictor, self._window.history(self._predict_history), horizon,
-                    self.config.time_step, PREDICTOR_SPREAD * (w_peak or self._w_longest))
-                self._predictor_ready_at = self._n + self._delay_steps
-            else:
-                warnings.append("elevation predictor fit still running: update skipped")
 
     def _above_band(self, tones: tuple[SpectralComponent, ...], top: float,
                     warnings: list[str]) -> None:

@@ -58,7 +58,7 @@ def test_predictor_is_exact_for_a_regular_wave():
     taps = eta[:-horizon][::-1][: 2 * P.shape[1] : 2]
     np.testing.assert_allclose(P @ taps, eta[-horizon:], atol=1e-6 * 0.1)
     with pytest.raises(ValueError, match="too few"):
-        fit_predictor(eta[:100], horizon, DT, 0.1)
+        fit_predictor(eta[:50], horizon, DT, 0.1)
 
 
 def test_window_is_the_data_at_a_latency_beyond_the_future_span():

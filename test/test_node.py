@@ -95,9 +95,7 @@ def test_node_publishes_the_estimators_wrench_for_every_sample(context):
     node = _node(context, executor)
     probe = _Probe(context, executor)
     probe.connect()
-    # Ready once the elevation predictor has its first fit (14 s of samples here) and the
-    # wave has ramped in (docs/irregular.md, start-up).
-    n = 400
+    n = 300
     probe.send(n)
     node.destroy_node()
 
