@@ -166,14 +166,19 @@ def long_run(scale: float = 1.0, steps: int = LONG_RUN_STEPS) -> dict:
             "mean_us": elapsed / steps * 1e6}
 
 
-#: The node section: a wave of 0.1 m at w0 = 3.13 rad/s (w0 sqrt(R/g) = 1) or a 6-tone
-#: JONSWAP sea (Hs 0.2 m, Tp 2 s) in U = 0.2 m/s, default EstimatorConfig (20 Hz,
-#: identified wave, drift on, default grid); steps after warm-up, then timed.
+#: The node section: a wave of 0.1 m at w0 = 3.13 rad/s (w0 sqrt(R/g) = 1), a 6-tone
+#: JONSWAP sea (Hs 0.2 m, Tp 2 s), or with ``max_components`` 50 an irregular one of 200
+#: random-phase tones (the same spectrum, 0.45-1.75 of the peak), in U = 0.2 m/s, default
+#: EstimatorConfig (20 Hz, identified wave, drift on, default grid); steps after
+#: warm-up, then timed. Latency 2 s is one peak period.
 NODE_CASES = (
     ("fixed regular", {"body": "fixed"}),
     ("free regular", {"body": "free"}),
     ("fixed JONSWAP 6 tones", {"body": "fixed", "max_components": 6}),
     ("fixed regular, refit every sample", {"body": "fixed", "identification_interval": 0.05}),
+    ("fixed irregular 50 tones", {"body": "fixed", "max_components": 50}),
+    ("fixed irregular 50 tones, latency Tp", {"body": "fixed", "max_components": 50,
+                                              "latency": 2.0}),
 )
 NODE_WARMUP, NODE_STEPS = 1500, 2000
 _NODE_U = 0.2
@@ -181,8 +186,10 @@ _NODE_U = 0.2
 
 def _node_elevation(config, n: int, current: float = _NODE_U) -> np.ndarray:
     t = np.arange(n) * config.time_step
+    wp = 2 * np.pi / 2.0
     comps = regular(0.1, 3.13) if config.max_components == 1 else \
-        jonswap(0.2, 2.0, n_components=6, seed=1)
+        jonswap(0.2, 2.0, n_components=6, seed=1) if config.max_components < 50 else \
+        jonswap(0.2, 2.0, n_components=200, w_min=0.45 * wp, w_max=1.75 * wp, seed=1)
     return elevation(comps, t, current)
 
 
@@ -355,6 +362,35 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
             "ready": bool(ready)}
 
 
+def node_worker_jobs(repeats: int = 3) -> dict:
+    """Wall time (s) of the per-refit worker jobs of an irregular sea, and their budget.
+
+    The 50-tone decomposition of a 20 s window and the elevation predictor's fit (40 s of
+    samples, the horizon of a model tuned to the 2 s peak), each the largest of
+    ``repeats`` runs on this thread. A step waits for neither when each takes less than
+    its budget, the ``build_delay`` of samples that a real-time stream gives it.
+    """
+    from .incident_filter import PREDICTOR_SPREAD, PREDICTOR_WINDOW, fit_predictor, kernel_span
+    from .loads import EstimatorConfig
+    from .wave_analysis import decompose_window
+
+    config = EstimatorConfig(max_components=50)
+    dt, wp = config.time_step, 2 * np.pi / 2.0
+    eta = _node_elevation(config, round(PREDICTOR_WINDOW / dt), 0.0)
+    window = eta[-round(config.identification_window / dt):]
+    horizon = kernel_span(wp, 0.0, config.radius, config.gravity, dt)
+
+    def decomposition():
+        decompose_window(window, dt, 0.0, config.max_components)
+
+    def predictor():
+        fit_predictor(eta, horizon, dt, PREDICTOR_SPREAD * wp)
+
+    return {"decomposition_s": float(max(_timeit(decomposition, repeats))),
+            "predictor_fit_s": float(max(_timeit(predictor, repeats))),
+            "budget_s": round(config.build_delay / dt) * dt}
+
+
 def node_figures() -> dict:
     """Measure the node section: :data:`NODE_CASES`, the ROS callback, current switch, noise."""
     cases = node_cases()
@@ -370,7 +406,10 @@ def node_figures() -> dict:
     print("  node: current switch measured", file=sys.stderr)
     noisy = [node_noisy_current("fixed"), node_noisy_current("free")]
     print("  node: noisy current measured", file=sys.stderr)
-    return {"cases": cases, "callback": callback, "switch": switch, "noisy_current": noisy}
+    jobs = node_worker_jobs()
+    print("  node: worker jobs measured", file=sys.stderr)
+    return {"cases": cases, "callback": callback, "switch": switch, "noisy_current": noisy,
+            "worker_jobs": jobs}
 
 
 def sweep_seconds(workers: int, points: int) -> float:
@@ -486,6 +525,10 @@ def main(args) -> int:
                   f" {nc['cache_hits']} cache hits, largest step {nc['max_step_us']:.0f} us"
                   f" (median {nc['median_step_us']:.0f}; one sample"
                   f" {nc['time_step_us']:.0f} us)")
+        jobs = res["node"]["worker_jobs"]
+        print(f"irregular sea, worker jobs per refit: 50-tone decomposition"
+              f" {jobs['decomposition_s']:.3f} s, predictor fit {jobs['predictor_fit_s']:.3f} s"
+              f" (budget {jobs['budget_s']:.2f} s each)")
     oc = res["one_case"]
     print(f"one case (Fn 0.07, w0 sqrt(R/g) 1, {oc['panels']} panels): time domain"
           f" {oc['time_s']:.3f} s, frequency domain {oc['frequency_s']:.3f} s,"

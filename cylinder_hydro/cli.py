@@ -257,7 +257,13 @@ def _drift(args) -> int:
 
 
 def _figures(args) -> int:
-    from .figures import coefficient_figures, drift_figures, near_far_figure, run_length_figure
+    from .figures import (
+        coefficient_figures,
+        drift_figures,
+        irregular_figure,
+        near_far_figure,
+        run_length_figure,
+    )
 
     cluster = {"workers": args.workers, "scheduler": args.scheduler}
     for path in coefficient_figures(args.out, points=args.points, **cluster):
@@ -266,6 +272,7 @@ def _figures(args) -> int:
         print(path)
     print(near_far_figure(args.out, **cluster))
     print(run_length_figure(args.out, **cluster))
+    print(irregular_figure(args.out))
     return 0
 
 

@@ -118,6 +118,10 @@ FLOAT_PARAMETERS = {
     "max_current_jump": (
         0.5, 1e-3, 100.0, "a current change beyond this (m/s) is taken once it lasts 1 s"
     ),
+    "latency": (
+        0.0, 0.0, 30.0, "lag of the outputs (s): the wrench after sample n is the estimate"
+        " for sample n - round(latency / time_step), stamped with its time; 0 = forecast"
+    ),
     "build_delay": (
         1.0, 0.0, 60.0, "sample time (s) a new model gets in the background before it is"
         " used (waited for then): outputs independent of thread timing; 0 = wait at once"
@@ -336,7 +340,11 @@ class WaveLoadNode(Node):
         self.samples += 1
         self.last_output = out
         self.latencies.append(out.diagnostics.latency)
-        t = self._time_base.time_ns(round(out.time / self.estimator.config.time_step))
+        # The outputs are the estimate for sample n - latency steps, stamped with its time;
+        # before that sample exists (the first latency steps, never ready) the newest's.
+        m = round(out.time / self.estimator.config.time_step)
+        if m >= 0:
+            t = self._time_base.time_ns(m)
         stamp = Time(nanoseconds=t).to_msg()
         ready = out.diagnostics.ready
         if ready:
