@@ -374,5 +374,6 @@ def test_soak_through_the_recording_node_counts_every_message(ros_domain_id, tmp
     assert counted, last
     elevations, first, drift, lost = (tuple(map(int, counted.groups()[k:k + 2]))
                                       for k in range(0, 8, 2))
-    assert elevations == first == (400, 400) and lost == (0, 0)
+    assert elevations == (400, 400) and lost == (0, 0)
+    assert first[0] == first[1] > 0  # a wrench for every sample whose estimate was ready
     assert drift[0] == drift[1] > 0
