@@ -62,6 +62,7 @@ NODE_TOPICS = {
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     '/motion/pose': 'geometry_msgs/msg/PoseStamped',
     '/motion/twist': 'geometry_msgs/msg/TwistStamped',
+    '/wave_elevation/lost': 'std_msgs/msg/UInt64',  # recording only: samples lost
 }
 OUTPUT_TOPICS = ('/wave_force/first_order', '/wave_force/drift', '/motion/pose',
                  '/motion/twist')
@@ -166,6 +167,7 @@ def test_live_recording_reads_back_with_rosbags(live):
               for c, _, raw in reader.messages() if c.topic == '/wave_force/first_order']
     assert types == NODE_TOPICS
     assert counts['/wave_elevation'] == N
+    assert counts['/wave_elevation/lost'] == 0
     assert counts['/current_speed'] == len(CURRENTS)
     assert counts['/wave_force/first_order'] == N
     assert counts['/motion/pose'] == counts['/motion/twist'] == N
