@@ -311,7 +311,7 @@ def main(args) -> int:
         "phase": 0.0, "amplitude2": 0.6 * args.amplitude, "frequency2": 1.25 * args.frequency,
         "phase2": 0.0, "hs": args.hs, "tp": args.tp, "gamma": 3.3,
         "n_components": args.components, "seed": 0, "current": 0.0,
-        "current_schedule": schedule_values,
+        "current_schedule": schedule_values, "current_interpolation": "step",
     })
     t_source = np.arange(len(s.eta)) * dt  # t_n as the source computes it
     linear, eta_lin = linear_answer(components, schedule, t_source)

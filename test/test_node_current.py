@@ -28,7 +28,7 @@ def test_diagnostics_warn_with_both_currents_while_the_model_lags(context):
             if n == 300:
                 node._on_current(Float64(data=0.2))
             node.estimator.wait_for_workers()
-            node._on_elevation(Float64(data=0.1 * math.cos(W * n * DT)))
+            node._on_sample(Float64(data=0.1 * math.cos(W * n * DT)), {})
             status = node._diagnostics(node.last_output, node.get_clock().now().to_msg()).status[0]
             statuses.append((node.last_output.diagnostics, status))
         assert node.samples == 1200
