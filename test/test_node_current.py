@@ -29,7 +29,8 @@ def test_diagnostics_warn_with_both_currents_while_the_model_lags(context):
                 node._on_current(Float64(data=0.2))
             node.estimator.wait_for_workers()
             node._on_sample(Float64(data=0.1 * math.cos(W * n * DT)), {})
-            status = node._diagnostics(node.last_output, node.get_clock().now().to_msg()).status[0]
+            status = node._diagnostics(node.last_output, node.get_clock().now().to_msg(),
+                                       []).status[0]
             statuses.append((node.last_output.diagnostics, status))
         assert node.samples == 1200
         lagging = [(d, s) for d, s in statuses
@@ -41,7 +42,12 @@ def test_diagnostics_warn_with_both_currents_while_the_model_lags(context):
             assert f'filtered current {d.filtered_current:.6g} m/s' in s.message
         d, s = statuses[-1]
         values = {kv.key: kv.value for kv in s.values}
-        assert s.level == DiagnosticStatus.OK and d.model_current == pytest.approx(0.2)
+        # Settled: no current warning (the samples come as fast as the loop runs, so an
+        # 'elevation burst' WARN may stand in the last status, depending on the timing).
+        assert d.model_current == pytest.approx(0.2)
+        assert not any(w.startswith('model current') for w in d.warnings)
+        assert s.level == DiagnosticStatus.OK or all(
+            w.startswith('elevation burst') for w in d.warnings)
         assert float(values['filtered current (m/s)']) == pytest.approx(0.2, abs=1e-6)
         assert float(values['target current (m/s)']) == pytest.approx(0.2)
         assert int(values['model builds']) == d.builds >= 2
