@@ -9,6 +9,7 @@ reflections.  Figures: docs/validation.md.
 
 import numpy as np
 import pytest
+from reference.frequency_domain import relative_errors as reference_errors
 from reference.frequency_domain import solve
 
 from cylinder_hydro.coefficients import Case, RunSettings, solve_case
@@ -42,17 +43,7 @@ def differences(mine, ref) -> dict[str, float]:
 
 def multipole_errors(omega, **kw) -> dict[str, float]:
     """Errors of the harmonic solve against Ursell's multipoles at U = 0."""
-    r = solve_frequency_domain(Case.nondimensional(omega, 0.0, **kw))
-    ref = solve(omega)
-    pairs = {
-        "A11": (r.added_mass[0, 0], ref.added_mass_sway),
-        "A33": (r.added_mass[1, 1], ref.added_mass_heave),
-        "B11": (r.damping[0, 0], ref.damping_sway),
-        "B33": (r.damping[1, 1], ref.damping_heave),
-        "F1": (r.exciting[0], ref.exciting_force_sway),
-        "F3": (r.exciting[1], ref.exciting_force_heave),
-    }
-    return {k: abs(a - b) / abs(b) for k, (a, b) in pairs.items()}
+    return reference_errors(solve_frequency_domain(Case.nondimensional(omega, 0.0, **kw)), omega)
 
 
 def both_paths(omega, fn, steps_per_period, **kw):

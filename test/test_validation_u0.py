@@ -6,7 +6,7 @@ Errors are relative, |mine - reference| / |reference|, complex for the forces
 
 import numpy as np
 import pytest
-from reference.frequency_domain import solve
+from reference.frequency_domain import relative_errors as reference_errors
 
 from cylinder_hydro.coefficients import Case, RunSettings, solve_case
 from cylinder_hydro.geometry import GridSpec
@@ -19,17 +19,7 @@ REFINED = dict(
 
 def relative_errors(omega, **kw):
     """Errors of (sway, heave) added mass, damping and exciting force."""
-    r = solve_case(Case.nondimensional(omega, 0.0, **kw))
-    ref = solve(omega)
-    pairs = {
-        "A11": (r.added_mass[0, 0], ref.added_mass_sway),
-        "A33": (r.added_mass[1, 1], ref.added_mass_heave),
-        "B11": (r.damping[0, 0], ref.damping_sway),
-        "B33": (r.damping[1, 1], ref.damping_heave),
-        "F1": (r.exciting[0], ref.exciting_force_sway),
-        "F3": (r.exciting[1], ref.exciting_force_heave),
-    }
-    return {k: abs(a - b) / abs(b) for k, (a, b) in pairs.items()}
+    return reference_errors(solve_case(Case.nondimensional(omega, 0.0, **kw)), omega)
 
 
 @pytest.mark.parametrize("omega", np.round(np.linspace(0.4, 1.5, 12), 3))

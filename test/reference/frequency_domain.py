@@ -419,3 +419,22 @@ def table(nondim_omegas=None, **kwargs):
 
 if __name__ == "__main__":
     print(table())
+
+
+def relative_errors(result, nondim_omega: float) -> dict:
+    """Relative errors of a solver's A11, A33, B11, B33, F1, F3 against this reference.
+
+    ``result`` has ``added_mass`` and ``damping`` of shape (2, 2) (sway, heave) and a
+    complex ``exciting`` of shape (2,), in SI units per metre and exp(+i w t), at
+    w sqrt(R / g) = ``nondim_omega`` (R = 1 m, the defaults of `solve`).
+    """
+    ref = solve(nondim_omega)
+    pairs = {
+        "A11": (result.added_mass[0, 0], ref.added_mass_sway),
+        "A33": (result.added_mass[1, 1], ref.added_mass_heave),
+        "B11": (result.damping[0, 0], ref.damping_sway),
+        "B33": (result.damping[1, 1], ref.damping_heave),
+        "F1": (result.exciting[0], ref.exciting_force_sway),
+        "F3": (result.exciting[1], ref.exciting_force_heave),
+    }
+    return {k: abs(a - b) / abs(b) for k, (a, b) in pairs.items()}
