@@ -127,7 +127,7 @@ def peer_six_frequency_set(python: str, resolution: tuple[int, int, int] = (5, 5
     done = subprocess.run(argv, capture_output=True, text=True, check=True)
     seconds = time.perf_counter() - t0
     out = json.loads(done.stdout.strip().splitlines()[-1])
-    records = [dict(r, omega0=r["omega0"]) for r in out["records"]]
+    records = out["records"]
     return {"seconds": seconds, "panels": records[0]["panels"],
             "worst_error": worst_error(records)}
 

@@ -124,7 +124,6 @@ def write_netcdf(dataset, path: str | Path) -> None:
         split[name] = xr.concat([v.real, v.imag], dim="complex").assign_attrs(v.attrs)
     if complex_vars:
         split = split.assign_coords(complex=["re", "im"])
-    split.attrs = {k: (str(v) if isinstance(v, bool) else v) for k, v in split.attrs.items()}
     split.to_netcdf(path, engine="scipy")
 
 

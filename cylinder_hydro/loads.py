@@ -616,6 +616,7 @@ class WaveLoadEstimator:
         self._pool = ModelPool(self._build, self._make_slot, self._delay_steps, _CACHE_SIZE,
                                _SETTLE_PERIODS, _BLEND_PERIODS)
         w = config.wave_frequency
+        self._fit_job: Future | None = None  # the spectral decomposition in its worker
         if config.max_components == 1:
             self._regular = RegularWaveEstimator(
                 dt, config.identification_window, frequency=w if w > 0 else None,
@@ -624,7 +625,6 @@ class WaveLoadEstimator:
         else:
             self._regular = None
             self._samples: deque[float] = deque(maxlen=round(config.identification_window / dt))
-            self._fit_job: Future | None = None
             self._fit_every = max(1, self._samples.maxlen // 4)
             self._spectral: SpectralFit | None = None
         self._tones: tuple[SpectralComponent, ...] = ()
@@ -1124,7 +1124,7 @@ class WaveLoadEstimator:
         due = self._pool.due(self._n)
         if due is not None:
             futures.append(due)
-        job = getattr(self, "_fit_job", None)
+        job = self._fit_job
         if job is not None and self._n >= self._fit_ready_at:
             futures.append(job)
         if self._predictor_job is not None and self._n >= self._predictor_ready_at:
