@@ -1,5 +1,6 @@
-# Parameters of wave_load_node (SI units). The node's parameter declarations are the
-# reference (`wave_load_node --help` lists them with their ranges); this file follows them.
+# Parameters of wave_load_node (SI units), at their defaults. cylinder_hydro/parameters.py
+# is the reference (`wave_load_node --help` lists it with the ranges); a test holds this
+# file to it.
 wave_load_node:
   ros__parameters:
     radius: 1.0                   # m

@@ -1,5 +1,6 @@
-# Parameters of wave_source (SI units). The node's parameter declarations are the
-# reference (`wave_source --help` lists them with their ranges); this file follows them.
+# Parameters of wave_source (SI units), at their defaults. cylinder_hydro/parameters.py
+# is the reference (`wave_source --help` lists it with the ranges); a test holds this
+# file to it.
 wave_source:
   ros__parameters:
     kind: regular                 # regular | bichromatic | jonswap

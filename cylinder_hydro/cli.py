@@ -21,6 +21,7 @@ import numpy as np
 from .coefficients import MODES, Case, Coefficients, RunSettings, UnsettledRunError, solve_case
 from .frequency_domain import DAMPING_ZONE, solve_frequency_domain
 from .geometry import GridSpec, Hull
+from .physics import WATER
 from .sweep import Failure, run_all
 from .waves import FS_CONDITIONS
 
@@ -93,9 +94,11 @@ def _int_range(low: int, high: int | None = None):
 
 
 def _add_physics(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--radius", type=_positive(float), default=1.0, help="R in m (1)")
-    p.add_argument("--rho", type=_positive(float), default=1025.0, help="kg/m^3 (1025)")
-    p.add_argument("--g", type=_positive(float), default=9.81, help="m/s^2 (9.81)")
+    p.add_argument("--radius", type=_positive(float), default=WATER.hull.radius,
+                   help=f"R in m ({WATER.hull.radius:g})")
+    p.add_argument("--rho", type=_positive(float), default=WATER.rho,
+                   help=f"kg/m^3 ({WATER.rho:g})")
+    p.add_argument("--g", type=_positive(float), default=WATER.g, help=f"m/s^2 ({WATER.g:g})")
     p.add_argument("--draft-ratio", type=_floats, default=[1.0],
                    help="D/R in (0, 2), comma-separated for a sweep (1)")
     p.add_argument("--fs-condition", choices=FS_CONDITIONS, default="second-order")

@@ -16,6 +16,7 @@ import numpy as np
 
 from .geometry import GridSpec, Hull
 from .model import ModelSpec, TimeDomainModel
+from .physics import WATER, Physics
 from .waves import IncidentWave, encounter_frequency
 
 MODES = ("sway", "heave")  # modes 1 (x) and 3 (z)
@@ -121,7 +122,7 @@ class Case:
     fs_condition : str
         "nk", "linear" or "second-order".
     rho, g : float
-        Density (kg/m^3), gravity (m/s^2).
+        Density (kg/m^3), gravity (m/s^2); with ``hull``, `physics`.
     grid : GridSpec
         Resolution.
     run : RunSettings
@@ -137,10 +138,10 @@ class Case:
 
     omega0: float
     current: float = 0.0
-    hull: Hull = field(default_factory=Hull)
+    hull: Hull = WATER.hull
     fs_condition: str = "second-order"
-    rho: float = 1025.0
-    g: float = 9.81
+    rho: float = WATER.rho
+    g: float = WATER.g
     grid: GridSpec = field(default_factory=GridSpec)
     run: RunSettings = field(default_factory=RunSettings)
     scheme: str = "backward2"
@@ -148,7 +149,8 @@ class Case:
     damping_zone: float = 0.0
 
     @classmethod
-    def nondimensional(cls, omega: float, fn: float, radius=1.0, g=9.81, **kw) -> Case:
+    def nondimensional(cls, omega: float, fn: float, radius=WATER.hull.radius, g=WATER.g,
+                       **kw) -> Case:
         """Case from w0 sqrt(R/g) and Fn = U / sqrt(g R)."""
         return cls(
             omega0=omega * np.sqrt(g / radius),
@@ -157,6 +159,11 @@ class Case:
             g=g,
             **kw,
         )
+
+    @property
+    def physics(self) -> Physics:
+        """Density, gravity and hull."""
+        return Physics(self.rho, self.g, self.hull)
 
     @property
     def omega_e(self) -> float:

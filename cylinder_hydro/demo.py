@@ -81,14 +81,15 @@ def _run(args, bag_path):
     from threadpoolctl import threadpool_limits
 
     from .ros.interface import CLOCK_QOS
+    from .topics import CLOCK, ELEVATION
 
     context, source, load, executor = _nodes(args, bag_path)
-    clock = source.create_publisher(Clock, "/clock", CLOCK_QOS)
+    clock = source.create_publisher(Clock, CLOCK, CLOCK_QOS)
     # BLAS on one thread, as wave_load_node's main() runs it (docs/benchmarks.md).
     limits = threadpool_limits(limits=1, user_api="blas")
     try:
-        _spin_until(executor, lambda: load.count_publishers("wave_elevation") >= 1
-                    and source.count_subscribers("wave_elevation") >= 1
+        _spin_until(executor, lambda: load.count_publishers(ELEVATION) >= 1
+                    and source.count_subscribers(ELEVATION) >= 1
                     and clock.get_subscription_count() >= 1, 30.0,
                     "wave_source and wave_load_node did not connect")
         n_samples = round(args.duration * args.rate)
@@ -154,6 +155,7 @@ class Series:
 def read_series(bag_path) -> Series:
     """Read the demo's recording back (times in s)."""
     from .recording import open_bag
+    from .topics import CLOCK, CURRENT, DRIFT, ELEVATION, FIRST_ORDER
 
     def stamp(m):
         return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
@@ -162,11 +164,11 @@ def read_series(bag_path) -> Series:
         return np.array([[m.wrench.force.x, m.wrench.force.z] for m in messages]).reshape(-1, 2)
 
     with open_bag(bag_path) as bag:
-        eta = list(bag.messages(["/wave_elevation"]))
-        current = list(bag.messages(["/current_speed"]))
-        first = [m.message for m in bag.messages(["/wave_force/first_order"])]
-        drift = [m.message for m in bag.messages(["/wave_force/drift"])]
-        clock = [m.message.clock for m in bag.messages(["/clock"])]
+        eta = list(bag.messages([f"/{ELEVATION}"]))
+        current = list(bag.messages([f"/{CURRENT}"]))
+        first = [m.message for m in bag.messages([f"/{FIRST_ORDER}"])]
+        drift = [m.message for m in bag.messages([f"/{DRIFT}"])]
+        clock = [m.message.clock for m in bag.messages([CLOCK])]
     return Series(
         t_eta=np.array([1e-9 * m.log_time_ns for m in eta]),
         eta=np.array([m.message.data for m in eta]),
@@ -210,11 +212,12 @@ def linear_answer(components, schedule, t, length: float = 1.0, **physics):
     """
     from .coefficients import Case
     from .frequency_domain import solve_frequency_domain
+    from .physics import WATER
 
-    radius, g = physics.get("radius", 1.0), physics.get("g", 9.81)
+    radius, g = physics.get("radius", WATER.hull.radius), physics.get("g", WATER.g)
     speeds = sorted({u for _, u in schedule.segments})
     cases = [Case.nondimensional(c.w0 * np.sqrt(radius / g), u / np.sqrt(g * radius),
-                                 radius=radius, g=g, rho=physics.get("rho", 1025.0))
+                                 radius=radius, g=g, rho=physics.get("rho", WATER.rho))
              for u in speeds for c in components]
     # The harmonic solve: no run, no fit, a few hundredths of a second a case.
     X = np.array([solve_frequency_domain(c).exciting for c in cases])

@@ -73,13 +73,13 @@ import math
 import time
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from .coefficients import Case, ramp, solve_case
-from .current_filter import CurrentFilter, check_filter
+from .current_filter import CurrentFilter
 from .drift import SecondOrderForce
 from .geometry import GridSpec, Hull
 from .incident_filter import (
@@ -95,15 +95,16 @@ from .incident_filter import (
 from .model import ModelSpec, TimeDomainModel, check_damping_zone
 from .model_pool import ModelPool
 from .motions import CrankNicolson, EquationsOfMotion
+from .parameters import ESTIMATOR
+from .physics import Physics
 from .wave_analysis import (
     RegularWaveEstimator,
     SpectralComponent,
     SpectralFit,
     decompose_window,
 )
-from .waves import FS_CONDITIONS, intrinsic_frequency
+from .waves import intrinsic_frequency
 
-BODIES = ("fixed", "free")
 _MIN_STEPS_PER_PERIOD = 8  # as RunSettings: coarser steps do not resolve a period
 _SETTLE_PERIODS = 3.0  # periods a new model runs after its ramp before it is blended in
 _BLEND_PERIODS = 1.0  # periods over which the output passes from the old model to the new
@@ -116,7 +117,6 @@ _JUMP_CONFIRM_S = 1.0  # s of samples a current jump must persist before it is t
 _GAP_STEPS = 20  # time steps between two arrivals beyond which a sample follows a gap
 _BURST_SPEEDUP = 4.0  # arrivals this many times faster than 1 / time_step are a burst
 _BURST_SPAN_S = 1.0  # s of nominal sample time (and >= 10 samples) a burst is judged on
-_MAX_LATENCY_S = 30.0  # s; beyond the kernels' span (a few s) latency gains nothing
 
 
 _ZERO = np.zeros(2)  # the force and motion before any model; never written to
@@ -132,20 +132,24 @@ def finite_pair(v) -> bool:
 class EstimatorConfig:
     """Settings of a `WaveLoadEstimator`, SI units.
 
+    The plain fields' defaults, ranges (checked here) and units are those of
+    :data:`cylinder_hydro.parameters.ESTIMATOR`; below are what they do and the
+    constraints between them.
+
     Attributes
     ----------
     radius : float
-        Cylinder radius R (m), > 0.
+        Cylinder radius R (m).
     draft : float
         Draft D (m), 0 < D < 2R.
     density : float
-        Water density (kg/m^3), > 0.
+        Water density (kg/m^3).
     gravity : float
-        Gravitational acceleration (m/s^2), > 0.
+        Gravitational acceleration (m/s^2).
     length : float
-        Length of the cylinder (m), > 0: forces per metre are multiplied by it.
+        Length of the cylinder (m): forces per metre are multiplied by it.
     time_step : float
-        Time between elevation samples and BEM step (s), > 0.
+        Time between elevation samples and BEM step (s).
     wave_frequency : float
         Encounter frequency (rad/s) of the waves, or 0 to identify it from the
         stream. A given frequency needs at least 8 steps per period.
@@ -153,18 +157,18 @@ class EstimatorConfig:
         "fixed" (restrained) or "free" (sway and heave by eq. (12) of
         :mod:`cylinder_hydro.motions`, with A, B fitted for each model).
     drift_window : float
-        Averaging window of the mean second-order force (s), > 0.
+        Averaging window of the mean second-order force (s).
     fs_condition : str
         Free-surface condition, one of "nk", "linear", "second-order".
     current_resolution : float
-        Models are built for multiples of this current (m/s), > 0: the target current
+        Models are built for multiples of this current (m/s): the target current
         is the filtered current rounded to it (:mod:`cylinder_hydro.current_filter`).
     current_time_constant : float
-        Time constant (s), >= 0, of the first-order low-pass filter of the measured
+        Time constant (s) of the first-order low-pass filter of the measured
         current that models are chosen by; 0 takes every sample unfiltered.
     current_hysteresis : float
         The target current changes when the filtered current is more than this times
-        ``current_resolution`` away from it, in [0.5, 1) (0.5: plain rounding).
+        ``current_resolution`` away from it (0.5: plain rounding).
     identification_window : float
         Sliding window of the wave identification (s); at least 8 samples, and
         2 periods of a given ``wave_frequency``.
@@ -172,17 +176,17 @@ class EstimatorConfig:
         1: the wave is regular. More: it is decomposed into up to this many
         tones (an irregular or multichromatic sea).
     frequency_tolerance : float
-        Relative change of the identified peak frequency, in (0, 1), that makes
+        Relative change of the identified peak frequency that makes
         the domain and absorbing conditions be retuned (a new model).
     ramp_periods : float
         Periods of the tuning frequency over which a model starting from rest
-        ramps the wave in (> 0).
+        ramps the wave in (not a node parameter).
     max_current_jump : float
-        A current differing from the one in use by more than this (m/s), > 0,
-        is held off until it has persisted for 1 s of samples (a glitch is
+        A current differing from the one in use by more than this (m/s) is held off
+        until it has persisted for 1 s of samples (a glitch is
         ignored, a real step is taken late); see docs/robustness.md.
     build_delay : float
-        Sample time (s), >= 0, that a new model or spectral decomposition is
+        Sample time (s) that a new model or spectral decomposition is
         given in a worker thread: asked for at sample n, it is used from sample
         n + round(build_delay / time_step), waited for there if not done. It
         makes the outputs independent of thread timing; 0 waits at once.
@@ -194,12 +198,12 @@ class EstimatorConfig:
         ``identification_window`` the fit averages over (docs/benchmarks.md, "node").
     damping_zone : float
         Length of the damping zones at both ends of the free surface, in wavelengths
-        of the tuning (peak) frequency, >= 0 (0: none, the paper's absorbing conditions
+        of the tuning (peak) frequency (0: none, the paper's absorbing conditions
         alone); beyond the paper, so that waves of other frequencies than the tuning
         one leave the domain (:class:`~cylinder_hydro.model.ModelSpec`,
         docs/free_surface.md).
     latency : float
-        Time (s), >= 0, the output lags the stream: the output after sample n is the
+        Time (s) the output lags the stream: the output after sample n is the
         estimate for sample n - round(latency / time_step), with that sample's time.
         The force depends on the wave that reaches x = 0 during the next second or
         two; what has not arrived yet is predicted at 0, and is data at a latency of
@@ -208,61 +212,39 @@ class EstimatorConfig:
         Panel resolution (not a node parameter).
     """
 
-    radius: float = 1.0
-    draft: float = 1.0
-    density: float = 1025.0
-    gravity: float = 9.81
-    length: float = 1.0
-    time_step: float = 0.05
-    wave_frequency: float = 0.0
-    body: str = "fixed"
-    drift_window: float = 60.0
-    fs_condition: str = "second-order"
-    current_resolution: float = 0.01
-    current_time_constant: float = 2.0
-    current_hysteresis: float = 0.75
-    identification_window: float = 20.0
-    max_components: int = 1
-    frequency_tolerance: float = 0.05
-    ramp_periods: float = 2.0
-    max_current_jump: float = 0.5
-    build_delay: float = 1.0
-    identification_interval: float = 1.0
-    damping_zone: float = 2.5
-    latency: float = 0.0
+    radius: float = ESTIMATOR["radius"].default
+    draft: float = ESTIMATOR["draft"].default
+    density: float = ESTIMATOR["density"].default
+    gravity: float = ESTIMATOR["gravity"].default
+    length: float = ESTIMATOR["length"].default
+    time_step: float = ESTIMATOR["time_step"].default
+    wave_frequency: float = ESTIMATOR["wave_frequency"].default
+    body: str = ESTIMATOR["body"].default
+    drift_window: float = ESTIMATOR["drift_window"].default
+    fs_condition: str = ESTIMATOR["fs_condition"].default
+    current_resolution: float = ESTIMATOR["current_resolution"].default
+    current_time_constant: float = ESTIMATOR["current_time_constant"].default
+    current_hysteresis: float = ESTIMATOR["current_hysteresis"].default
+    identification_window: float = ESTIMATOR["identification_window"].default
+    max_components: int = ESTIMATOR["max_components"].default
+    frequency_tolerance: float = ESTIMATOR["frequency_tolerance"].default
+    ramp_periods: float = ESTIMATOR["ramp_periods"].default
+    max_current_jump: float = ESTIMATOR["max_current_jump"].default
+    build_delay: float = ESTIMATOR["build_delay"].default
+    identification_interval: float = ESTIMATOR["identification_interval"].default
+    damping_zone: float = ESTIMATOR["damping_zone"].default
+    latency: float = ESTIMATOR["latency"].default
     grid: GridSpec = field(default_factory=GridSpec)
 
     def __post_init__(self):
-        positive = (
-            "radius", "density", "gravity", "length", "time_step", "drift_window",
-            "current_resolution", "identification_window", "identification_interval",
-            "ramp_periods", "max_current_jump",
-        )
-        for name in positive:
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        for name, spec in ESTIMATOR.items():  # type and range; an int taken for a float
+            object.__setattr__(self, name, spec.check(getattr(self, name)))
         Hull(self.radius, self.draft)  # raises for a draft outside (0, 2R)
-        b = self.build_delay
-        if not (isinstance(b, int | float) and math.isfinite(b) and b >= 0):
-            raise ValueError(f"build_delay must be finite and >= 0 s, got {b!r}")
-        lat = self.latency
-        if not (isinstance(lat, int | float) and math.isfinite(lat)
-                and 0 <= lat <= _MAX_LATENCY_S):
-            raise ValueError(f"latency must lie in [0, {_MAX_LATENCY_S}] s, got {lat!r}")
         w = self.wave_frequency
-        if not (isinstance(w, int | float) and math.isfinite(w) and w >= 0):
-            raise ValueError(f"wave_frequency must be finite and >= 0 rad/s, got {w!r}")
         if w > 0 and 2 * math.pi / w < _MIN_STEPS_PER_PERIOD * self.time_step:
             raise ValueError(
                 f"time_step = {self.time_step} s gives fewer than {_MIN_STEPS_PER_PERIOD} "
                 f"steps per period of wave_frequency = {w} rad/s"
-            )
-        if self.body not in BODIES:
-            raise ValueError(f"body must be one of {BODIES}, got {self.body!r}")
-        if self.fs_condition not in FS_CONDITIONS:
-            raise ValueError(
-                f"fs_condition must be one of {FS_CONDITIONS}, got {self.fs_condition!r}"
             )
         if self.identification_window < _MIN_STEPS_PER_PERIOD * self.time_step:
             raise ValueError(
@@ -270,7 +252,6 @@ class EstimatorConfig:
                 f"{_MIN_STEPS_PER_PERIOD} samples of {self.time_step} s"
             )
         check_damping_zone(self.damping_zone, self.grid)
-        check_filter(self.current_time_constant, self.current_hysteresis)
         if self.identification_interval > self.identification_window:
             raise ValueError(
                 f"identification_interval = {self.identification_interval} s exceeds "
@@ -281,17 +262,11 @@ class EstimatorConfig:
                 f"identification_window = {self.identification_window} s is shorter than two "
                 f"periods of wave_frequency = {w} rad/s"
             )
-        if not (isinstance(self.max_components, int) and self.max_components >= 1):
-            raise ValueError(f"max_components must be an int >= 1, got {self.max_components!r}")
-        if not (0.0 < self.frequency_tolerance < 1.0):
-            raise ValueError(
-                f"frequency_tolerance must lie in (0, 1), got {self.frequency_tolerance!r}"
-            )
 
     @classmethod
     def parameter_names(cls) -> tuple[str, ...]:
         """Names of the fields that are plain parameters (all but ``grid``)."""
-        return tuple(f.name for f in fields(cls) if f.name != "grid")
+        return tuple(ESTIMATOR)
 
     @classmethod
     def from_parameters(cls, parameters: dict[str, Any], grid: GridSpec | None = None):
@@ -311,20 +286,10 @@ class EstimatorConfig:
         ValueError
             For an unknown name, a value of the wrong type or an invalid value.
         """
-        names = cls.parameter_names()
-        unknown = sorted(set(parameters) - set(names))
+        unknown = sorted(set(parameters) - set(ESTIMATOR))
         if unknown:
             raise ValueError(f"unknown estimator parameters: {', '.join(unknown)}")
-        defaults = cls()
-        kwargs = {}
-        for name, value in parameters.items():
-            kind = type(getattr(defaults, name))
-            if kind is float and isinstance(value, int) and not isinstance(value, bool):
-                value = float(value)
-            if not isinstance(value, kind) or isinstance(value, bool):
-                raise ValueError(f"{name} must be a {kind.__name__}, got {value!r}")
-            kwargs[name] = value
-        return cls(**kwargs, grid=grid if grid is not None else GridSpec())
+        return cls(**parameters, grid=grid if grid is not None else GridSpec())
 
     def to_parameters(self) -> dict[str, Any]:
         """Return the plain parameters as a dict (no ``grid``), inverse of `from_parameters`."""
@@ -336,6 +301,11 @@ class EstimatorConfig:
     def hull(self) -> Hull:
         """The body."""
         return Hull(self.radius, self.draft)
+
+    @property
+    def physics(self) -> Physics:
+        """Density, gravity and hull, as `Case` and `ModelSpec` take them."""
+        return Physics(self.density, self.gravity, self.hull)
 
 
 @dataclass(frozen=True)
@@ -961,9 +931,8 @@ class WaveLoadEstimator:
     def _spec(self, key: tuple[float, float]) -> ModelSpec:
         cfg = self.config
         return ModelSpec(
-            hull=cfg.hull, current=key[0], omega_e=key[1], dt=cfg.time_step,
-            fs_condition=cfg.fs_condition, grid=cfg.grid, rho=cfg.density, g=cfg.gravity,
-            damping_zone=cfg.damping_zone,
+            **cfg.physics.fields(), current=key[0], omega_e=key[1], dt=cfg.time_step,
+            fs_condition=cfg.fs_condition, grid=cfg.grid, damping_zone=cfg.damping_zone,
         )
 
     def _build(self, key: tuple[float, float]) -> _Built:
@@ -976,9 +945,8 @@ class WaveLoadEstimator:
         if self.config.body == "free":
             cfg, spec = self.config, model.spec
             w0 = intrinsic_frequency(np.array([key[1]]), key[0], cfg.gravity, cfg.fs_condition)
-            case = Case(omega0=float(w0[0]), current=key[0], hull=spec.hull,
-                        fs_condition=cfg.fs_condition, rho=cfg.density, g=cfg.gravity,
-                        grid=cfg.grid)
+            case = Case(omega0=float(w0[0]), current=key[0], **spec.physics.fields(),
+                        fs_condition=cfg.fs_condition, grid=cfg.grid)
             # solve_case runs at its own step, 1/50 of the period, on a model of its own.
             eom = EquationsOfMotion.from_coefficients(solve_case(case), model)
         return _Built(model, eom, _IncidentParts(model))

@@ -16,6 +16,7 @@ from .conditions import beach_damping, boundary_operators
 from .forces import HullPressure
 from .geometry import GridSpec, Hull, build_grid
 from .influence import influence_matrices
+from .physics import WATER, Physics
 from .steady_flow import make_steady_flow
 from .stepper import Stepper, sparse_matvec_add
 from .waves import (
@@ -67,7 +68,7 @@ class ModelSpec:
     grid : GridSpec
         Resolution.
     rho, g : float
-        Density (kg/m^3) and gravity (m/s^2).
+        Density (kg/m^3) and gravity (m/s^2); with ``hull``, `physics`.
     damping_zone : float
         Length of the damping zones at both ends of the free surface, in wavelengths
         of each side's wave at the tuning frequency (beyond the paper; 0 = none, the
@@ -76,7 +77,7 @@ class ModelSpec:
         tuning one, which the absorbing conditions would partly reflect.
     """
 
-    hull: Hull = field(default_factory=Hull)
+    hull: Hull = WATER.hull
     current: float = 0.0
     omega_e: float = 3.13
     dt: float = 0.04
@@ -84,8 +85,8 @@ class ModelSpec:
     scheme: str = "backward2"
     upstream_absorbing: str = "energy"
     grid: GridSpec = field(default_factory=GridSpec)
-    rho: float = 1025.0
-    g: float = 9.81
+    rho: float = WATER.rho
+    g: float = WATER.g
     damping_zone: float = 0.0
 
     def __post_init__(self):
@@ -93,10 +94,11 @@ class ModelSpec:
             raise ValueError(
                 f"fs_condition must be one of {FS_CONDITIONS}, not {self.fs_condition!r}"
             )
-        for name in ("omega_e", "dt", "rho", "g"):
+        for name in ("omega_e", "dt"):
             val = getattr(self, name)
             if not (np.isfinite(val) and val > 0):
                 raise ValueError(f"{name} must be positive and finite, not {val}")
+        Physics(self.rho, self.g, self.hull)  # raises for rho or g not positive and finite
         if not np.isfinite(self.current):
             raise ValueError(f"current must be finite, not {self.current}")
         check_damping_zone(self.damping_zone, self.grid)
@@ -108,6 +110,11 @@ class ModelSpec:
                 f"{NK_TAU_LIMIT} (forced heave grows without bound from tau = 0.19); "
                 "use fs_condition 'second-order'"
             )
+
+    @property
+    def physics(self) -> Physics:
+        """Density, gravity and hull."""
+        return Physics(self.rho, self.g, self.hull)
 
 
 class TimeDomainModel:

@@ -137,9 +137,10 @@ def count_recording(path: str, samples: int, wrenches: int, drifts: int) -> Reco
     import os
 
     from .recording import open_bag
+    from .topics import DRIFT, ELEVATION, FIRST_ORDER, LOST_SUFFIX
 
-    produced = {"/wave_elevation": samples, "/wave_force/first_order": wrenches,
-                "/wave_force/drift": drifts, "/wave_elevation/lost": 0}
+    produced = {f"/{ELEVATION}": samples, f"/{FIRST_ORDER}": wrenches,
+                f"/{DRIFT}": drifts, f"/{ELEVATION}/{LOST_SUFFIX}": 0}
     with open_bag(path) as bag:
         recorded = {c.topic: c.message_count for c in bag.channels}
         truncated = bag.truncated

@@ -30,9 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import integrate
 
+from cylinder_hydro.physics import WATER
 from cylinder_hydro.waves import check_tau
 
-G = 9.81
+G = WATER.g
 """Default gravitational acceleration (m/s^2)."""
 
 _SIGMA_LOW = 0.07

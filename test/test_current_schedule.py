@@ -6,13 +6,8 @@ import numpy as np
 import pytest
 
 from cylinder_hydro import wave_signals as ws
-from cylinder_hydro.ros.wave_source import (
-    FLOAT_PARAMETERS,
-    INTEGER_PARAMETERS,
-    SCHEDULE,
-    STRING_PARAMETERS,
-    make_signal,
-)
+from cylinder_hydro.parameters import WAVE_SOURCE, defaults
+from cylinder_hydro.ros.wave_source import SCHEDULE, make_signal
 
 G = ws.G
 
@@ -77,8 +72,7 @@ def test_bad_schedules_are_refused(points, linear, match):
 
 
 def _values(**overrides):
-    values = {n: spec[0] for n, spec in {**FLOAT_PARAMETERS, **INTEGER_PARAMETERS,
-                                         **STRING_PARAMETERS}.items()}
+    values = defaults(WAVE_SOURCE)
     values[SCHEDULE] = []
     values.update(overrides)
     return values

@@ -21,14 +21,14 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from builtin_interfaces.msg import Time  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from node_rig import Probe  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator  # noqa: E402
+from cylinder_hydro.parameters import WAVE_LOAD_NODE, WAVE_SOURCE, defaults  # noqa: E402
 from cylinder_hydro.recording import open_bag  # noqa: E402
 from cylinder_hydro.recording.replay import withheld  # noqa: E402
 from cylinder_hydro.ros.interface import ELEVATION_QOS, OUTPUT_QOS  # noqa: E402
@@ -45,42 +45,11 @@ def _elevation(n):
     return 0.1 * math.cos(W * n * DT + 0.3)
 
 
-class _Probe:
-    """A helper node: publishes elevation and current, collects what the node publishes."""
+class _Probe(Probe):
+    """The shared probe, sending this module's regular wave."""
 
     def __init__(self, context, executor):
-        self.node = rclpy.create_node('probe', context=context)
-        self.eta = self.node.create_publisher(Float64, 'wave_elevation', ELEVATION_QOS)
-        self.current = self.node.create_publisher(Float64, 'current_speed', 10)
-        self.clock = self.node.create_publisher(Clock, '/clock', 10)
-        self.first, self.drift, self.diagnostics = [], [], []
-        self.answers = 0  # samples answered: a wrench, or a status saying it was withheld
-        self.node.create_subscription(WrenchStamped, 'wave_force/first_order',
-                                      self._on_first, OUTPUT_QOS)
-        self.node.create_subscription(WrenchStamped, 'wave_force/drift', self.drift.append,
-                                      OUTPUT_QOS)
-        self.node.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics,
-                                      OUTPUT_QOS)
-        self.executor = executor
-        executor.add_node(self.node)
-
-    def _on_first(self, msg):
-        self.first.append(msg)
-        self.answers += 1
-
-    def _on_diagnostics(self, msg):
-        self.diagnostics.append(msg)
-        self.answers += withheld(msg)
-
-    def spin_until(self, condition, timeout=20.0):
-        end = time.monotonic() + timeout
-        while not condition():
-            assert time.monotonic() < end, 'timed out'
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def connect(self, subscriptions=1):
-        self.spin_until(lambda: self.eta.get_subscription_count() >= subscriptions
-                        and self.node.count_publishers('wave_force/first_order') >= 1)
+        super().__init__(context, executor, poll=0.05)
 
     def send(self, samples, start=0):
         """Publish samples one at a time, waiting for each answer (one BEM step each)."""
@@ -355,8 +324,8 @@ def test_config_file_matches_the_declared_parameters(context, module, config):
     mod = importlib.import_module(f'cylinder_hydro.ros.{module}')
     values = yaml.safe_load((REPO / 'config' / config).read_text())[mod.NODE_NAME][
         'ros__parameters']
-    declared = {*mod.FLOAT_PARAMETERS, *mod.INTEGER_PARAMETERS, *mod.STRING_PARAMETERS}
-    assert set(values) == declared
+    table = WAVE_LOAD_NODE if module == 'wave_load_node' else WAVE_SOURCE
+    assert set(values) == set(defaults(table))  # all but current_schedule, unset
     node_class = mod.WaveLoadNode if module == 'wave_load_node' else mod.WaveSource
     extra = {'start_timer': False} if module == 'wave_source' else {}
     node = node_class(context=context, **extra,

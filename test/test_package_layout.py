@@ -186,3 +186,40 @@ def test_package_xml_declares_dependencies():
         keys = {f'python3-{name}', f'python3-{name}-pip'}
         assert keys & exec_depends, f'package.xml has no exec_depend for {requirement}'
     assert {'python3-pytest', 'python3-hypothesis'} <= {d.name for d in package.test_depends}
+
+
+# A subprocess in which ROS cannot be imported: rclpy, rosidl*, message and interface
+# packages are refused by a meta-path finder placed before every other.
+_NO_ROS = '''
+import importlib, importlib.abc, sys
+
+class NoRos(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        top = name.partition(".")[0]
+        if (top in ("rclpy", "rpyutils") or top.startswith("rosidl")
+                or top.endswith(("_msgs", "_interfaces"))):
+            raise ImportError(f"blocked: {name}")
+        return None
+
+sys.meta_path.insert(0, NoRos())
+try:
+    importlib.import_module("cylinder_hydro.ros.interface")
+except ImportError as error:
+    assert "blocked" in str(error), error
+else:
+    raise SystemExit("the blocker let cylinder_hydro.ros import")
+for name in sys.argv[1:]:
+    importlib.import_module(name)
+assert not [m for m in sys.modules if m.partition(".")[0] == "rclpy"]
+print(len(sys.argv) - 1)
+'''
+
+
+def test_numerical_core_imports_without_ros():
+    # Every top-level module; ros/ and recording/ (rclpy's serialisation) need ROS.
+    modules = sorted(f'{PACKAGE}.{p.stem}' for p in (REPO / PACKAGE).glob('*.py'))
+    assert f'{PACKAGE}.parameters' in modules and f'{PACKAGE}.topics' in modules
+    result = subprocess.run([sys.executable, '-c', _NO_ROS, *modules], cwd=REPO,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == [str(len(modules))]

@@ -23,8 +23,8 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from node_rig import Probe  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -34,7 +34,7 @@ from std_msgs.msg import Float64, String  # noqa: E402
 
 from cylinder_hydro.recording import BagWriter, open_bag  # noqa: E402
 from cylinder_hydro.recording.check import check_recording  # noqa: E402
-from cylinder_hydro.recording.replay import replay, withheld  # noqa: E402
+from cylinder_hydro.recording.replay import replay  # noqa: E402
 from cylinder_hydro.ros.interface import ELEVATION_QOS, OUTPUT_QOS  # noqa: E402
 from cylinder_hydro.ros.wave_load_node import WaveLoadNode  # noqa: E402
 
@@ -87,42 +87,23 @@ def _module_domain():
     return domain
 
 
-def _spin_until(executor, condition, timeout=30.0):
-    end = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < end, 'timed out'
-        executor.spin_once(timeout_sec=0.02)
-
-
 def _live_run(context, path):
     """Feed N samples to a deployed-style node (no block_on_build), as fast as it answers."""
     executor = SingleThreadedExecutor(context=context)
     node = WaveLoadNode(context=context, parameter_overrides=[
         Parameter(k, value=v) for k, v in {**LIVE_PARAMETERS, 'record_path': str(path)}.items()
     ])
-    probe = rclpy.create_node('probe', context=context)
-    eta = probe.create_publisher(Float64, 'wave_elevation', ELEVATION_QOS)
-    current = probe.create_publisher(Float64, 'current_speed', 10)
-    first, drift, diagnostics = [], [], []
-    probe.create_subscription(WrenchStamped, 'wave_force/first_order', first.append, OUTPUT_QOS)
-    probe.create_subscription(WrenchStamped, 'wave_force/drift', drift.append, OUTPUT_QOS)
-    probe.create_subscription(DiagnosticArray, 'diagnostics', diagnostics.append, OUTPUT_QOS)
-
-    def answers():  # a wrench per ready sample, a status per withheld one
-        return len(first) + sum(withheld(d) for d in diagnostics)
     executor.add_node(node)
-    executor.add_node(probe)
+    probe = Probe(context, executor)
     try:
-        _spin_until(executor, lambda: eta.get_subscription_count() >= 1
-                    and current.get_subscription_count() >= 1
-                    and probe.count_publishers('wave_force/first_order') >= 1)
+        probe.connect()
         for n in range(N):
             if n in (0, SWITCH):
                 value = CURRENTS[n > 0]
-                current.publish(Float64(data=value))
-                _spin_until(executor, lambda v=value: node._current == v)
-            eta.publish(Float64(data=_elevation(n)))
-            _spin_until(executor, lambda e=n + 1: answers() >= e)
+                probe.current.publish(Float64(data=value))
+                probe.spin_until(lambda v=value: node._current == v, timeout=30.0)
+            probe.eta.publish(Float64(data=_elevation(n)))
+            probe.spin_until(lambda e=n + 1: probe.answers >= e, timeout=30.0)
         end = time.monotonic() + 0.5  # the last drift and diagnostics reach the probe
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
@@ -130,8 +111,9 @@ def _live_run(context, path):
     finally:
         executor.shutdown()
         node.destroy_node()  # closes the recording
-        probe.destroy_node()
-    return {'first': first, 'drift': drift, 'diagnostics': diagnostics, 'last': last}
+        probe.node.destroy_node()
+    return {'first': probe.first, 'drift': probe.drift, 'diagnostics': probe.diagnostics,
+            'last': last}
 
 
 @pytest.fixture(scope='module')

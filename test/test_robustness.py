@@ -22,15 +22,13 @@ from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
 rclpy = pytest.importorskip('rclpy')
 
 from builtin_interfaces.msg import Time  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from node_rig import Probe  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from cylinder_hydro.recording.replay import withheld  # noqa: E402
-from cylinder_hydro.ros.interface import CURRENT_QOS, ELEVATION_QOS, OUTPUT_QOS  # noqa: E402
 from cylinder_hydro.ros.wave_load_node import WaveLoadNode  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -43,52 +41,22 @@ def _eta(n):
     return A * math.cos(W * n * DT + 0.3)
 
 
-class _Rig:
-    """The node on simulated time and a probe that drives its clock and inputs."""
+class _Rig(Probe):
+    """The node (``load``) on simulated time and the probe that drives its clock and inputs."""
 
     def __init__(self, context, **parameters):
         values = {'wave_frequency': W, 'time_step': DT, 'identification_window': 6.0,
                   'drift_window': 2.0, 'use_sim_time': True, **parameters}
-        self.executor = SingleThreadedExecutor(context=context)
-        self.node = WaveLoadNode(
+        executor = SingleThreadedExecutor(context=context)
+        self.load = WaveLoadNode(
             block_on_build=True, context=context,
             parameter_overrides=[Parameter(k, value=v) for k, v in values.items()],
         )
-        self.executor.add_node(self.node)
-        probe = self.probe = rclpy.create_node('probe', context=context)
-        self.executor.add_node(probe)
-        self.eta = probe.create_publisher(Float64, 'wave_elevation', ELEVATION_QOS)
-        self.current = probe.create_publisher(Float64, 'current_speed', CURRENT_QOS)
-        self.clock = probe.create_publisher(Clock, '/clock', 10)
-        self.first, self.drift, self.diagnostics = [], [], []
-        self.answers = 0  # samples answered: a wrench, or a status saying it was withheld
-        probe.create_subscription(WrenchStamped, 'wave_force/first_order', self._on_first,
-                                  OUTPUT_QOS)
-        probe.create_subscription(WrenchStamped, 'wave_force/drift', self.drift.append,
-                                  OUTPUT_QOS)
-        probe.create_subscription(DiagnosticArray, 'diagnostics', self._on_diagnostics,
-                                  OUTPUT_QOS)
+        executor.add_node(self.load)
+        super().__init__(context, executor)
         self.sent = 0
         self.t = 0.0  # simulated time (s) of the clock
-        self.spin_until(lambda: self.eta.get_subscription_count() >= 1
-                        and self.clock.get_subscription_count() >= 1
-                        and self.current.get_subscription_count() >= 1
-                        and probe.count_publishers('wave_force/first_order') >= 1
-                        and probe.count_publishers('diagnostics') >= 1)
-
-    def _on_first(self, msg):
-        self.first.append(msg)
-        self.answers += 1
-
-    def _on_diagnostics(self, msg):
-        self.diagnostics.append(msg)
-        self.answers += withheld(msg)
-
-    def spin_until(self, condition, timeout=20.0):
-        end = time.monotonic() + timeout
-        while not condition():
-            assert time.monotonic() < end, 'timed out'
-            self.executor.spin_once(timeout_sec=0.02)
+        self.connect(clock=True)
 
     def set_clock(self, t):
         """Set the simulated time to t (s) and wait until the node has it."""
@@ -96,15 +64,15 @@ class _Rig:
         ns = round(t * 1e9)
         msg = Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9))
         end = time.monotonic() + 10.0
-        while self.node.get_clock().now().nanoseconds != ns:
+        while self.load.get_clock().now().nanoseconds != ns:
             assert time.monotonic() < end, 'the node did not take the /clock time'
             self.clock.publish(msg)
             self.executor.spin_once(timeout_sec=0.02)
 
     def set_current(self, value):
         self.current.publish(Float64(data=value))
-        self.spin_until(lambda: self.node._current == value
-                        or (math.isnan(value) and math.isnan(self.node._current)))
+        self.spin_until(lambda: self.load._current == value
+                        or (math.isnan(value) and math.isnan(self.load._current)))
 
     def send(self, values, dt=DT):
         """Publish samples at dt of simulated time each, one wrench awaited per sample."""
@@ -144,8 +112,8 @@ class _Rig:
         end = time.monotonic() + 0.2
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.02)
+        self.load.destroy_node()
         self.node.destroy_node()
-        self.probe.destroy_node()
 
 
 @pytest.fixture
@@ -235,7 +203,7 @@ def test_burst_is_stepped_in_order_with_a_warning(rig):
     assert _all_finite(r)
     reports = _reported(r, 'elevation burst', WARN)
     assert 1 <= len(reports) <= 3  # at its start, then once per 20-sample window
-    assert r.node.last_output.time == pytest.approx((WARMUP + 79) * DT)  # sample clock
+    assert r.load.last_output.time == pytest.approx((WARMUP + 79) * DT)  # sample clock
 
 
 def test_gap_pauses_the_model_with_a_warning(rig):
@@ -249,7 +217,7 @@ def test_gap_pauses_the_model_with_a_warning(rig):
     assert '30 s since the previous sample' in status.message
     assert 'model time paused' in status.message
     # The time of the samples is their count: the gap did not advance it.
-    assert r.node.last_output.time == pytest.approx((WARMUP + 19) * DT)
+    assert r.load.last_output.time == pytest.approx((WARMUP + 19) * DT)
 
 
 def test_clock_going_back_restarts_the_arrival_checks(rig):
@@ -277,7 +245,7 @@ def test_non_finite_current_is_held_with_an_error(rig, bad):
     errors = _reported(r, 'current not finite', ERROR)
     assert len(errors) == 5
     assert all(_value(s, 'current (m/s)') == '0.1' for s in errors)
-    assert r.node.last_output.diagnostics.warnings == ()
+    assert r.load.last_output.diagnostics.warnings == ()
 
 
 def test_current_with_tau_beyond_a_quarter_is_held_with_an_error(rig):
@@ -310,7 +278,7 @@ def test_current_jump_is_taken_once_it_persists(rig):
     jumps = _reported(r, 'current jump', WARN)
     assert len(jumps) == 5 + 20
     assert 'taken' in jumps[-1].message and _value(jumps[-1], 'current (m/s)') == '0.5'
-    assert r.node.last_output.diagnostics.current == 0.5
+    assert r.load.last_output.diagnostics.current == 0.5
 
 
 def test_node_survives_a_random_storm_of_bad_input(rig):

@@ -1,7 +1,8 @@
 """`check_recording`: recompute a recorded wave_load_node run offline and compare.
 
 The recording's estimator parameters (the node's parameter record,
-`EstimatorConfig.from_parameters`) build a `WaveLoadEstimator`, which is fed the recorded
+`EstimatorConfig.from_parameters`; a parameter not recorded takes its default from
+:data:`cylinder_hydro.parameters.ESTIMATOR`) build a `WaveLoadEstimator`, which is fed the recorded
 inputs in the recorded order: each ``wave_elevation`` message is one step, with the
 latest ``current_speed`` message before it (0 m/s before any, as the node starts) and its
 publish time (the node's clock at its receipt) as the arrival time. The recomputed outputs
@@ -36,20 +37,19 @@ from typing import Any
 import numpy as np
 
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
+from cylinder_hydro.parameters import ESTIMATOR, NODE_ONLY, defaults
 from cylinder_hydro.recording.reader import Bag, BagError
+from cylinder_hydro.topics import CURRENT, DRIFT, ELEVATION, FIRST_ORDER, LOST_SUFFIX, POSE, TWIST
 
-LOST_SUFFIX = "lost"
-"""The recording-only topic ``<elevation topic>/lost`` marks samples lost before a sample."""
-
-NODE_ONLY_PARAMETERS = ("frame_id", "record_path")
+NODE_ONLY_PARAMETERS = tuple(NODE_ONLY)
 """wave_load_node parameters that are not the estimator's (no effect on the numbers)."""
 
 # Output name -> (topic relative to the node's namespace, unit, fields of [x, z]).
 OUTPUTS = {
-    "first_order": ("wave_force/first_order", "N", ("wrench.force.x", "wrench.force.z")),
-    "drift": ("wave_force/drift", "N", ("wrench.force.x", "wrench.force.z")),
-    "motion/pose": ("motion/pose", "m", ("pose.position.x", "pose.position.z")),
-    "motion/twist": ("motion/twist", "m/s", ("twist.linear.x", "twist.linear.z")),
+    "first_order": (FIRST_ORDER, "N", ("wrench.force.x", "wrench.force.z")),
+    "drift": (DRIFT, "N", ("wrench.force.x", "wrench.force.z")),
+    "motion/pose": (POSE, "m", ("pose.position.x", "pose.position.z")),
+    "motion/twist": (TWIST, "m/s", ("twist.linear.x", "twist.linear.z")),
 }
 
 
@@ -159,13 +159,14 @@ def _field(message: Any, path: str) -> float:
 
 def _topics(bag: Bag) -> tuple[str, str, dict[str, str]]:
     """Return the elevation topic, the current topic and the output topics of a recording."""
-    elevations = [c.topic for c in bag.channels if PurePosixPath(c.topic).name == "wave_elevation"]
+    elevations = [c.topic for c in bag.channels
+                  if PurePosixPath(c.topic).name == ELEVATION]
     if len(elevations) != 1:
-        raise BagError(f"{bag.path}: {len(elevations)} wave_elevation topics, expected one "
+        raise BagError(f"{bag.path}: {len(elevations)} {ELEVATION} topics, expected one "
                        "(not a wave_load_node recording?)")
     namespace = str(PurePosixPath(elevations[0]).parent).rstrip("/")
     outputs = {name: f"{namespace}/{topic}" for name, (topic, _, _) in OUTPUTS.items()}
-    return elevations[0], f"{namespace}/current_speed", outputs
+    return elevations[0], f"{namespace}/{CURRENT}", outputs
 
 
 def estimator_config(parameters: dict[str, Any]) -> tuple[EstimatorConfig, tuple[str, ...]]:
@@ -187,16 +188,15 @@ def estimator_config(parameters: dict[str, Any]) -> tuple[EstimatorConfig, tuple
     ValueError
         If a recorded value is invalid for the estimator.
     """
-    names = EstimatorConfig.parameter_names()
-    known = {k: v for k, v in parameters.items() if k in names}
-    unknown = sorted(set(parameters) - set(names) - set(NODE_ONLY_PARAMETERS))
-    config = EstimatorConfig.from_parameters(known)
+    known = {k: v for k, v in parameters.items() if k in ESTIMATOR}
+    unknown = sorted(set(parameters) - set(ESTIMATOR) - set(NODE_ONLY_PARAMETERS))
+    default = defaults(ESTIMATOR)
+    config = EstimatorConfig.from_parameters({**default, **known})
     notes = []
-    missing = [n for n in names if n not in known]
+    missing = [n for n in ESTIMATOR if n not in known]
     if missing:
-        defaults = config.to_parameters()
         notes.append("not recorded, defaults used: "
-                     + ", ".join(f"{n} = {defaults[n]!r}" for n in missing))
+                     + ", ".join(f"{n} = {default[n]!r}" for n in missing))
     if unknown:
         notes.append(f"recorded but not estimator parameters here, ignored: {', '.join(unknown)}")
     return config, tuple(notes)

@@ -67,17 +67,10 @@ from rosgraph_msgs.msg import Clock
 from cylinder_hydro.recording.definitions import message_class
 from cylinder_hydro.recording.reader import Bag, BagError, BagMessage, ChannelInfo
 from cylinder_hydro.recording.writer import PARAMETERS_METADATA_NAME
+from cylinder_hydro.topics import CLOCK, CURRENT, DIAGNOSTICS, ELEVATION, FIRST_ORDER
 
-NODE_INPUTS = ("wave_elevation", "current_speed")
+NODE_INPUTS = (ELEVATION, CURRENT)
 """Names (last component) of wave_load_node's input topics."""
-
-ELEVATION = "wave_elevation"
-FIRST_ORDER = "wave_force/first_order"
-"""The node's output, one wrench per ready elevation sample, relative to its namespace."""
-DIAGNOSTICS = "diagnostics"
-"""The node's status topic, relative to its namespace: the answer to a sample without a
-wrench."""
-CLOCK = "/clock"
 
 _MIN_DEPTH = 10
 MAX_AHEAD = 50

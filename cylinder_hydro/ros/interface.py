@@ -1,5 +1,8 @@
 """What the two nodes share: the QoS of their topics and how parameters are declared.
 
+The topic names are in :mod:`cylinder_hydro.topics`, the parameters (defaults, ranges,
+units) in :mod:`cylinder_hydro.parameters`; both are ROS-free.
+
 - ``wave_elevation`` (`ELEVATION_QOS`): reliable, keep-all. Each sample is a BEM step, so
   the subscription keeps every sample that has not been stepped yet, up to Fast DDS's
   default resource limit of 5,000 samples (so memory stays bounded); beyond it,
@@ -27,7 +30,10 @@ from rcl_interfaces.msg import (
     ParameterType,
 )
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from cylinder_hydro.parameters import ParameterSpec
 
 ELEVATION_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 CURRENT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
@@ -37,47 +43,43 @@ SUBSCRIBER_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=Reliabil
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def declare_parameters(node: Node, floats: dict, integers: dict, strings: dict,
-                       read_only: set[str] = frozenset()) -> None:
-    """Declare float, integer and string parameters with descriptions and ranges.
+def declare_parameters(node: Node, table: dict[str, ParameterSpec]) -> None:
+    """Declare the parameters of a table (:mod:`cylinder_hydro.parameters`) on a node.
 
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node.
-    floats : dict
-        name -> (default, low, high, description), with a FloatingPointRange.
-    integers : dict
-        name -> (default, low, high, description), with an IntegerRange.
-    strings : dict
-        name -> (default, description).
-    read_only : set of str
-        Names that cannot change after start-up.
+    Floats and integers are declared with their range, which rclpy then enforces; an
+    array without a default is declared by type, unset.
     """
-    for name, (default, low, high, text) in floats.items():
-        node.declare_parameter(name, float(default), ParameterDescriptor(
-            name=name, type=ParameterType.PARAMETER_DOUBLE, description=text,
-            read_only=name in read_only,
-            floating_point_range=[FloatingPointRange(from_value=low, to_value=high, step=0.0)],
-        ))
-    for name, (default, low, high, text) in integers.items():
-        node.declare_parameter(name, int(default), ParameterDescriptor(
-            name=name, type=ParameterType.PARAMETER_INTEGER, description=text,
-            read_only=name in read_only,
-            integer_range=[IntegerRange(from_value=low, to_value=high, step=1)],
-        ))
-    for name, (default, text) in strings.items():
-        node.declare_parameter(name, str(default), ParameterDescriptor(
-            name=name, type=ParameterType.PARAMETER_STRING, description=text,
-            read_only=name in read_only,
-        ))
+    for name, spec in table.items():
+        descriptor = ParameterDescriptor(name=name, description=spec.text,
+                                         read_only=spec.read_only)
+        if spec.kind is float:
+            descriptor.type = ParameterType.PARAMETER_DOUBLE
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=spec.low, to_value=spec.high, step=0.0)]
+        elif spec.kind is int:
+            descriptor.type = ParameterType.PARAMETER_INTEGER
+            descriptor.integer_range = [
+                IntegerRange(from_value=spec.low, to_value=spec.high, step=1)]
+        elif spec.kind is str:
+            descriptor.type = ParameterType.PARAMETER_STRING
+        else:
+            descriptor.type = ParameterType.PARAMETER_DOUBLE_ARRAY
+        if spec.default is None:
+            node.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor)
+        else:
+            node.declare_parameter(name, spec.kind(spec.default), descriptor)
 
 
-def parameter_help(floats: dict, integers: dict, strings: dict) -> str:
-    """Return text listing the parameters, their defaults and ranges, for ``--help``."""
+def parameter_help(table: dict[str, ParameterSpec]) -> str:
+    """Return text listing a table's parameters, defaults, ranges and units, for ``--help``."""
     lines = ["parameters (--ros-args -p name:=value or --params-file FILE):"]
-    for name, (default, low, high, text) in {**floats, **integers}.items():
-        lines.append(f"  {name} = {default}  [{low}, {high}]  {text}")
-    for name, (default, text) in strings.items():
-        lines.append(f"  {name} = {default!r}  {text}")
+    for name, spec in table.items():
+        if spec.kind in (float, int):
+            unit = f" {spec.unit}" if spec.unit else ""
+            lines.append(f"  {name} = {spec.default}  [{spec.low}, {spec.high}]{unit}  "
+                         f"{spec.description}")
+        elif spec.kind is str:
+            lines.append(f"  {name} = {spec.default!r}  {spec.description}")
+        else:
+            lines.append(f"  {name} = unset  [float, ...]  {spec.description}")
     return "\n".join(lines)

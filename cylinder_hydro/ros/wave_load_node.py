@@ -63,7 +63,9 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, UInt64
 from threadpoolctl import threadpool_limits
 
+from cylinder_hydro import topics
 from cylinder_hydro.loads import EstimatorConfig, StepOutput, WaveLoadEstimator, finite_pair
+from cylinder_hydro.parameters import ESTIMATOR, WAVE_LOAD_NODE
 from cylinder_hydro.ros import spin
 from cylinder_hydro.ros.interface import (
     CLOCK_QOS,
@@ -79,69 +81,8 @@ from cylinder_hydro.ros.time_base import TimeBase
 NODE_NAME = "wave_load_node"
 _LOST = "elevation samples lost"  # the ERROR diagnostic of a sequence gap
 
-# name: (default, low, high, description). Floats are SI; the ranges are enforced by rclpy.
-FLOAT_PARAMETERS = {
-    "radius": (1.0, 1e-3, 100.0, "cylinder radius R (m)"),
-    "draft": (1.0, 1e-3, 200.0, "draft D (m), below 2 R"),
-    "density": (1025.0, 1.0, 1e5, "water density (kg/m^3)"),
-    "gravity": (9.81, 0.1, 100.0, "gravitational acceleration (m/s^2)"),
-    "length": (1.0, 1e-3, 1e4, "cylinder length (m): forces per metre times this"),
-    "time_step": (0.05, 1e-4, 10.0, "time between elevation samples = BEM step (s)"),
-    "wave_frequency": (
-        0.0, 0.0, 100.0, "encounter wave frequency (rad/s); 0 = identify from the stream"
-    ),
-    "drift_window": (60.0, 0.1, 1e5, "averaging window of the drift force (s)"),
-    "current_resolution": (
-        0.01, 1e-6, 1.0, "models are built for multiples of this current (m/s); WARN while"
-        " the model's current is further than this from the filtered current"
-    ),
-    "current_time_constant": (
-        2.0, 0.0, 600.0, "time constant (s) of the low-pass filter of the measured current"
-        " that models follow; 0 = unfiltered"
-    ),
-    "current_hysteresis": (
-        0.75, 0.5, 0.99, "the model current changes when the filtered current is more than"
-        " this times current_resolution from it (0.5 = plain rounding)"
-    ),
-    "identification_window": (20.0, 0.1, 1e4, "sliding window of the wave identification (s)"),
-    "identification_interval": (
-        1.0, 1e-4, 1e4, "time between two refits of the regular-wave identification (s),"
-        " at most the window"
-    ),
-    "damping_zone": (
-        2.5, 0.0, 3.0, "damping zones at both ends of the free surface, in wavelengths"
-        " of the tuning frequency (0 = none)"
-    ),
-    "frequency_tolerance": (
-        0.05, 1e-4, 0.5, "relative change of the peak frequency that retunes the model"
-    ),
-    "max_current_jump": (
-        0.5, 1e-3, 100.0, "a current change beyond this (m/s) is taken once it lasts 1 s"
-    ),
-    "latency": (
-        0.0, 0.0, 30.0, "lag of the outputs (s): the wrench after sample n is the estimate"
-        " for sample n - round(latency / time_step), stamped with its time; 0 = forecast"
-    ),
-    "build_delay": (
-        1.0, 0.0, 60.0, "sample time (s) a new model gets in the background before it is"
-        " used (waited for then): outputs independent of thread timing; 0 = wait at once"
-    ),
-}
-INTEGER_PARAMETERS = {
-    "max_components": (1, 1, 50, "1: regular wave; more: tones of an irregular sea"),
-}
-STRING_PARAMETERS = {
-    "body": ("fixed", "'fixed' (restrained) or 'free' (sway and heave, motion/* topics)"),
-    "fs_condition": ("second-order", "free-surface condition: nk, linear or second-order"),
-    "frame_id": ("base_link", "frame_id of the published wrenches"),
-    "record_path": ("", "MCAP file (*.mcap) or bag directory to record to; '' = none"),
-}
-READ_ONLY = {"record_path"}
-DECLARED = (*FLOAT_PARAMETERS, *INTEGER_PARAMETERS, *STRING_PARAMETERS)
-ESTIMATOR_PARAMETERS = tuple(
-    n for n in (*FLOAT_PARAMETERS, *INTEGER_PARAMETERS, *STRING_PARAMETERS)
-    if n in EstimatorConfig.parameter_names()
-)
+DECLARED = tuple(WAVE_LOAD_NODE)
+ESTIMATOR_PARAMETERS = tuple(n for n in DECLARED if n in ESTIMATOR)
 
 
 def _wrench(msg: WrenchStamped, stamp, frame_id: str, force) -> WrenchStamped:
@@ -172,8 +113,7 @@ class WaveLoadNode(Node):
                 *(kwargs.get("parameter_overrides") or []), Parameter("build_delay", value=0.0)
             ]
         super().__init__(NODE_NAME, **kwargs)
-        declare_parameters(self, FLOAT_PARAMETERS, INTEGER_PARAMETERS, STRING_PARAMETERS,
-                           READ_ONLY)
+        declare_parameters(self, WAVE_LOAD_NODE)
         config = self._config_from(self._parameter_values())
         self.estimator = WaveLoadEstimator(config)
         self.frame_id = self.get_parameter("frame_id").value
@@ -186,10 +126,10 @@ class WaveLoadNode(Node):
         self.last_output: StepOutput | None = None
         self._diagnostics_every = max(1, round(1.0 / config.time_step))
 
-        self._pub_first = self.create_publisher(WrenchStamped, "wave_force/first_order",
+        self._pub_first = self.create_publisher(WrenchStamped, topics.FIRST_ORDER,
                                                 OUTPUT_QOS)
-        self._pub_drift = self.create_publisher(WrenchStamped, "wave_force/drift", OUTPUT_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", OUTPUT_QOS)
+        self._pub_drift = self.create_publisher(WrenchStamped, topics.DRIFT, OUTPUT_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, OUTPUT_QOS)
         self._pub_pose = self._pub_twist = None
         self._time_base = TimeBase(config.time_step, self._sim_time())
         # One message per output, refilled at every sample: publish() and the recorder
@@ -200,9 +140,9 @@ class WaveLoadNode(Node):
         # The current first: an executor takes the ready subscriptions of a node in creation
         # order, so a current that arrived before a sample applies to it (wave_source sends
         # them in that order; replay relies on it).
-        self._sub_current = self.create_subscription(Float64, "current_speed",
+        self._sub_current = self.create_subscription(Float64, topics.CURRENT,
                                                      self._on_current, CURRENT_QOS)
-        self._sub_eta = self.create_subscription(Float64, "wave_elevation", self._on_sample,
+        self._sub_eta = self.create_subscription(Float64, topics.ELEVATION, self._on_sample,
                                                  ELEVATION_QOS)
         self._recorder = None
         self._motion_recorded = False
@@ -260,8 +200,8 @@ class WaveLoadNode(Node):
     def _advertise_motion(self, free: bool) -> None:
         """Create the motion publishers for a free body, destroy them for a fixed one."""
         if free and self._pub_pose is None:
-            self._pub_pose = self.create_publisher(PoseStamped, "motion/pose", OUTPUT_QOS)
-            self._pub_twist = self.create_publisher(TwistStamped, "motion/twist", OUTPUT_QOS)
+            self._pub_pose = self.create_publisher(PoseStamped, topics.POSE, OUTPUT_QOS)
+            self._pub_twist = self.create_publisher(TwistStamped, topics.TWIST, OUTPUT_QOS)
             if self._recorder is not None and not self._motion_recorded:
                 self._recorder.add_topic(self._pub_pose.topic_name, PoseStamped, OUTPUT_QOS)
                 self._recorder.add_topic(self._pub_twist.topic_name, TwistStamped, OUTPUT_QOS)
@@ -275,7 +215,6 @@ class WaveLoadNode(Node):
 
     def _open_recording(self, path: str) -> None:
         from cylinder_hydro.recording import BagWriter
-        from cylinder_hydro.recording.check import LOST_SUFFIX
 
         try:
             self._recorder = BagWriter(path)
@@ -284,7 +223,7 @@ class WaveLoadNode(Node):
                 f"record_path {path}: cannot record there: {error.strerror or error}"
             ) from None
         # Recording only (nothing publishes it): samples lost before the next elevation.
-        self._lost_topic = f"{self._sub_eta.topic_name}/{LOST_SUFFIX}"
+        self._lost_topic = f"{self._sub_eta.topic_name}/{topics.LOST_SUFFIX}"
         self._recorder.add_topic(self._lost_topic, UInt64)
         for endpoint, kind, qos in (
             (self._sub_eta, Float64, ELEVATION_QOS),
@@ -294,7 +233,7 @@ class WaveLoadNode(Node):
             (self._pub_diag, DiagnosticArray, OUTPUT_QOS),
         ):
             self._recorder.add_topic(endpoint.topic_name, kind, qos)
-        self._recorder.add_topic("/clock", Clock, CLOCK_QOS)
+        self._recorder.add_topic(topics.CLOCK, Clock, CLOCK_QOS)
         self._recorder.write_parameters(self._parameter_values())
         self.get_logger().info(f"recording to {self._recorder.mcap_path}")
 
@@ -323,7 +262,7 @@ class WaveLoadNode(Node):
         now = self.get_clock().now().nanoseconds
         t = self._time_base.receive(now)
         notes = self._sequence_notes(info.get("publication_sequence_number"), t, now)
-        self._record("/clock", Clock(clock=Time(nanoseconds=t).to_msg()), t, now)
+        self._record(topics.CLOCK, Clock(clock=Time(nanoseconds=t).to_msg()), t, now)
         self._record(self._sub_eta.topic_name, msg, t, now)
         try:
             out = self.estimator.step(msg.data, self._current, received=now * 1e-9)
@@ -466,7 +405,7 @@ def build_parser() -> argparse.ArgumentParser:
     return argparse.ArgumentParser(
         prog=NODE_NAME,
         description="Publish wave loads on a floating cylinder from an elevation stream.",
-        epilog=parameter_help(FLOAT_PARAMETERS, INTEGER_PARAMETERS, STRING_PARAMETERS),
+        epilog=parameter_help(WAVE_LOAD_NODE),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
 

@@ -20,12 +20,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
-from cylinder_hydro import wave_signals
+from cylinder_hydro import topics, wave_signals
+from cylinder_hydro.parameters import WAVE_SOURCE
 from cylinder_hydro.ros import spin
 from cylinder_hydro.ros.interface import (
     CURRENT_QOS,
@@ -35,32 +36,8 @@ from cylinder_hydro.ros.interface import (
 )
 
 NODE_NAME = "wave_source"
-KINDS = ("regular", "bichromatic", "jonswap")
-FLOAT_PARAMETERS = {
-    "amplitude": (0.1, 0.0, 100.0, "regular/bichromatic: amplitude of wave 1 (m)"),
-    "frequency": (2.0, 0.01, 100.0, "regular/bichromatic: intrinsic frequency 1 (rad/s)"),
-    "phase": (0.0, -10.0, 10.0, "phase of wave 1 (rad)"),
-    "amplitude2": (0.05, 0.0, 100.0, "bichromatic: amplitude of wave 2 (m)"),
-    "frequency2": (2.5, 0.01, 100.0, "bichromatic: intrinsic frequency 2 (rad/s)"),
-    "phase2": (0.0, -10.0, 10.0, "bichromatic: phase of wave 2 (rad)"),
-    "hs": (0.2, 1e-3, 100.0, "jonswap: significant wave height (m)"),
-    "tp": (3.0, 0.1, 100.0, "jonswap: peak period (s)"),
-    "gamma": (3.3, 1.0, 20.0, "jonswap: peak enhancement factor"),
-    "rate": (20.0, 0.1, 1e4, "publication rate = samples per second (Hz)"),
-    "current": (0.0, -10.0, 10.0, "current speed along the waves (m/s)"),
-}
-INTEGER_PARAMETERS = {
-    "n_components": (50, 1, 1000, "jonswap: number of components"),
-    "seed": (0, 0, 2**31 - 1, "jonswap: seed of the random phases"),
-}
-STRING_PARAMETERS = {
-    "kind": ("regular", "signal: regular, bichromatic or jonswap"),
-    "current_interpolation": (
-        "step", "current_schedule between its points: 'step' (piecewise constant) or"
-        " 'linear' (ramps; a time given twice is a step)"
-    ),
-}
-INTERPOLATIONS = ("step", "linear")
+KINDS = WAVE_SOURCE["kind"].choices
+INTERPOLATIONS = WAVE_SOURCE["current_interpolation"].choices
 SCHEDULE = "current_schedule"
 
 
@@ -116,17 +93,11 @@ class WaveSource(Node):
 
     def __init__(self, start_timer: bool = True, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        declare_parameters(self, FLOAT_PARAMETERS, INTEGER_PARAMETERS, STRING_PARAMETERS)
-        # Declared by type, without a value: unset means the constant 'current'.
-        self.declare_parameter(SCHEDULE, Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(
-            name=SCHEDULE, type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-            description="current [t0 (s), U0 (m/s), t1, U1, ...], steps or ramps by "
-                        "current_interpolation; unset for the constant 'current'",
-        ))
+        declare_parameters(self, WAVE_SOURCE)  # current_schedule unset: constant 'current'
         self.components, self.schedule = make_signal(self._values())
         self.index = 0
-        self._pub_eta = self.create_publisher(Float64, "wave_elevation", ELEVATION_QOS)
-        self._pub_current = self.create_publisher(Float64, "current_speed", CURRENT_QOS)
+        self._pub_eta = self.create_publisher(Float64, topics.ELEVATION, ELEVATION_QOS)
+        self._pub_current = self.create_publisher(Float64, topics.CURRENT, CURRENT_QOS)
         self.add_on_set_parameters_callback(self._check)
         self.add_post_set_parameters_callback(self._apply)
         self._timer = None
@@ -135,9 +106,8 @@ class WaveSource(Node):
                                             self.publish_next)
 
     def _values(self, overrides=()) -> dict:
-        names = (*FLOAT_PARAMETERS, *INTEGER_PARAMETERS, *STRING_PARAMETERS, SCHEDULE)
         values = {
-            n: self.get_parameter_or(n, Parameter(n, value=None)).value for n in names
+            n: self.get_parameter_or(n, Parameter(n, value=None)).value for n in WAVE_SOURCE
         }
         values.update({p.name: p.value for p in overrides})
         values[SCHEDULE] = [] if values[SCHEDULE] is None else list(values[SCHEDULE])
@@ -179,13 +149,10 @@ class WaveSource(Node):
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of the executable (ROS arguments removed first)."""
-    extra = (f"\n  {SCHEDULE} = unset  [t0, U0, t1, U1, ...] (s, m/s): steps at t1, t2, ..."
-             " (current_interpolation 'step') or ramps between the points ('linear', a time"
-             " given twice a step), constant after the last")
     return argparse.ArgumentParser(
         prog=NODE_NAME,
         description="Publish a regular, bichromatic or JONSWAP elevation and a current.",
-        epilog=parameter_help(FLOAT_PARAMETERS, INTEGER_PARAMETERS, STRING_PARAMETERS) + extra,
+        epilog=parameter_help(WAVE_SOURCE),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
 
