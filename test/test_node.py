@@ -316,10 +316,11 @@ def test_installed_node_talks_over_dds_and_stops_on_sigterm(installed, context, 
 @pytest.mark.parametrize('module, config', [
     ('wave_load_node', 'wave_load.yaml'), ('wave_source', 'wave_source.yaml'),
 ])
-def test_config_file_matches_the_declared_parameters(context, module, config):
+def test_config_file_and_declarations_match_the_table(context, module, config):
     import importlib
 
     import yaml
+    from rcl_interfaces.msg import ParameterType
 
     mod = importlib.import_module(f'cylinder_hydro.ros.{module}')
     values = yaml.safe_load((REPO / 'config' / config).read_text())[mod.NODE_NAME][
@@ -333,6 +334,19 @@ def test_config_file_matches_the_declared_parameters(context, module, config):
     try:
         for name, value in values.items():
             assert node.get_parameter(name).value == value
+        rclpy_own = {'use_sim_time', 'start_type_description_service'}
+        assert set(node.get_parameters_by_prefix('')) - rclpy_own == set(table)
+        types = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
+                 str: ParameterType.PARAMETER_STRING,
+                 tuple: ParameterType.PARAMETER_DOUBLE_ARRAY}
+        for name, spec in table.items():
+            descriptor = node.describe_parameter(name)
+            assert descriptor.type == types[spec.kind], name
+            assert descriptor.description == spec.text, name
+            assert descriptor.read_only == spec.read_only, name
+            bounds = [*descriptor.floating_point_range, *descriptor.integer_range]
+            assert [(r.from_value, r.to_value) for r in bounds] == (
+                [(spec.low, spec.high)] if spec.kind in (float, int) else []), name
     finally:
         node.destroy_node()
 
