@@ -178,7 +178,7 @@ class Case:
     def model_spec(self) -> ModelSpec:
         """Return the spec of the discrete model for this case."""
         return ModelSpec(
-            hull=self.hull,
+            **self.physics.fields(),
             current=self.current,
             omega_e=self.omega_e,
             dt=self.dt,
@@ -186,8 +186,6 @@ class Case:
             scheme=self.scheme,
             upstream_absorbing=self.upstream_absorbing,
             grid=self.grid,
-            rho=self.rho,
-            g=self.g,
             damping_zone=self.damping_zone,
         )
 

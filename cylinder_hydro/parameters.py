@@ -66,7 +66,9 @@ class ParameterSpec:
         return f"{self.description} ({self.unit})" if self.unit else self.description
 
     def check(self, value: Any) -> Any:
-        """Return ``value`` as this parameter's type (an int for a float is taken).
+        """Return ``value`` as this parameter's type.
+
+        An int is taken for a float, a list of numbers for an array (a tuple of floats).
 
         Raises
         ------
@@ -74,6 +76,12 @@ class ParameterSpec:
             For a value of the wrong type, not finite, outside the range or not one of
             the choices.
         """
+        if self.kind is tuple:
+            if not (isinstance(value, list | tuple)
+                    and all(isinstance(v, int | float) and not isinstance(v, bool)
+                            and math.isfinite(v) for v in value)):
+                raise ValueError(f"{self.name} must be a list of finite numbers, got {value!r}")
+            return tuple(float(v) for v in value)
         if self.kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if not isinstance(value, self.kind) or isinstance(value, bool):

@@ -69,6 +69,11 @@ def test_specs_take_their_bounds_and_refuse_wrong_types(table):
                     spec.check('no such choice')
             with pytest.raises(ValueError, match='must be a'):
                 spec.check(1.0)
+        else:
+            assert spec.check([0, 0.5, 10.0, 0.2]) == (0.0, 0.5, 10.0, 0.2)
+            for bad in ([0.0, math.nan], [0.0, 'x'], 0.5):
+                with pytest.raises(ValueError, match='must be a list of finite numbers'):
+                    spec.check(bad)
 
 
 def test_an_int_is_taken_for_a_float_and_stored_as_one():
