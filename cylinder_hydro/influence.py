@@ -21,27 +21,29 @@ from .geometry import Grid
 
 def influence_matrices(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     """Return (D, E), both of shape (N, N), for the collocation points of ``grid``."""
-    p = grid.midpoints[:, None, :]
-    a = grid.start[None, :, :]
-    t = grid.tangents[None, :, :]
-    n = grid.normals[None, :, :]
+    # x and z components as separate (N, N) arrays: reductions over a length-2 last axis
+    # and (N, N, 2) temporaries cost several times the arctan2 and log themselves.
+    (px, pz), (ax, az) = grid.midpoints.T[:, :, None], grid.start.T[:, None, :]
+    (tx, tz), (nx, nz) = grid.tangents.T[:, None, :], grid.normals.T[:, None, :]
     h = grid.lengths[None, :]
 
-    d = p - a
-    u1 = -np.sum(d * t, axis=-1)  # panel start relative to the foot of p
+    dx, dz = px - ax, pz - az
+    u1 = -(dx * tx + dz * tz)  # panel start relative to the foot of p
     u2 = u1 + h
-    eta = np.sum(d * n, axis=-1)
-    theta = np.arctan2(eta * (u2 - u1), eta * eta + u1 * u2)
+    eta = dx * nx + dz * nz
+    eta2 = eta * eta
+    theta = np.arctan2(eta * (u2 - u1), eta2 + u1 * u2)
     np.fill_diagonal(theta, 0.0)
 
     def antiderivative(u):
-        r2 = u * u + eta * eta
+        r2 = u * u + eta2
         with np.errstate(divide="ignore", invalid="ignore"):
             val = 0.5 * u * np.log(r2) - u
-        return np.where(r2 > 0.0, val, 0.0)
+        val[r2 == 0.0] = 0.0
+        return val
 
     source = (antiderivative(u2) - antiderivative(u1) + eta * theta) / (2.0 * np.pi)
-    dipole = -theta / (2.0 * np.pi)
-    D = 0.5 * np.eye(grid.size) - dipole
+    D = theta / (2.0 * np.pi)  # -int dG/dn ds off the diagonal, 1/2 on it
+    D[np.diag_indices(grid.size)] += 0.5
     E = -source
     return D, E
