@@ -15,11 +15,12 @@ import argparse
 import json
 import re
 import sys
+from dataclasses import replace
 
 import numpy as np
 
 from .coefficients import MODES, Case, Coefficients, RunSettings, UnsettledRunError, solve_case
-from .frequency_domain import DAMPING_ZONE, solve_frequency_domain
+from .frequency_domain import DAMPING_ZONE, FREQUENCY_GRID, solve_frequency_domain
 from .geometry import GridSpec, Hull
 from .sweep import Failure, run_all
 from .waves import FS_CONDITIONS
@@ -144,11 +145,11 @@ def _failures(results: list) -> list[dict]:
     return [{"case": f.label, "error": f.error} for f in failed]
 
 
-def _case(args, fn: float, omega: float, draft_ratio: float) -> Case:
+def _case(args, fn: float, omega: float, draft_ratio: float, grid: GridSpec) -> Case:
     return Case.nondimensional(
         omega,
         fn,
-        grid=GridSpec(fs_refinement=args.fs_refinement).scaled(args.panel_scale),
+        grid=replace(grid, fs_refinement=args.fs_refinement).scaled(args.panel_scale),
         run=RunSettings(steps_per_period=args.steps_per_period or RunSettings.steps_per_period,
                         periods=args.periods or RunSettings.periods),
         **_physics(args, draft_ratio),
@@ -161,8 +162,8 @@ def _label(case: Case) -> str:
     return f"Fn={fn:+.3f} w0*sqrt(R/g)={w:.3f} D/R={case.hull.draft / r:.3f}"
 
 
-def _cases(args) -> list[Case]:
-    cases = [_case(args, fn, w, d) for d in args.draft_ratio for fn in args.fn
+def _cases(args, grid: GridSpec) -> list[Case]:
+    cases = [_case(args, fn, w, d, grid) for d in args.draft_ratio for fn in args.fn
              for w in args.omega]
     for c in cases:
         c.model_spec()  # validates tau < 1/4 and the rest before any work starts
@@ -202,9 +203,10 @@ def _solution_path(args) -> str:
 
 
 def _coefficients(args) -> int:
-    cases = _cases(args)
     path = _solution_path(args)
-    solve = solve_frequency_domain if path == "frequency" else solve_case
+    frequency = path == "frequency"
+    cases = _cases(args, FREQUENCY_GRID if frequency else GridSpec())
+    solve = solve_frequency_domain if frequency else solve_case
     results = _sweep(args, solve, cases, _label)
     failures = _failures(results)
     done = [r for r in results if not isinstance(r, Failure)]
@@ -224,8 +226,6 @@ def _coefficients(args) -> int:
 
 
 def _drift(args) -> int:
-    from dataclasses import replace
-
     from .drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_item
 
     free = args.body == "free"

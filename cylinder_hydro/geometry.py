@@ -98,6 +98,11 @@ class GridSpec:
         the spacing grows geometrically by at most ``growth`` per panel.
     growth : float
         Largest ratio of neighbouring free-surface panel sizes when refined.
+    waterline_ratio : float
+        Largest free-surface panel at the waterline over the hull panel size (0 = no
+        limit: sized by the wave alone, fs_refinement times finer than far out).  Long
+        waves otherwise get waterline panels many times the hull's, which the sway
+        coefficients feel first.
     """
 
     n_hull: int = 80
@@ -109,6 +114,7 @@ class GridSpec:
     vertical_spacing: float = 2.0
     fs_refinement: float = 4.0
     growth: float = 1.1
+    waterline_ratio: float = 0.0
 
     def __post_init__(self):
         for name in ("n_hull", "n_fs_upstream", "n_bottom"):
@@ -122,6 +128,9 @@ class GridSpec:
             raise ValueError(f"fs_refinement must lie in [1, 1000), not {self.fs_refinement}")
         if not (1.0 < self.growth <= 2.0):
             raise ValueError(f"growth must lie in (1, 2], not {self.growth}")
+        if not (np.isfinite(self.waterline_ratio) and self.waterline_ratio >= 0):
+            raise ValueError(
+                f"waterline_ratio must be finite and at least 0, not {self.waterline_ratio}")
 
     def scaled(self, factor: float) -> GridSpec:
         """Return the spec with every panel count multiplied by ``factor``."""
@@ -210,6 +219,9 @@ def build_grid(
     # spacing keeps the grids for +U and -U mirror images of each other.
     h = spec.domain_wavelengths * min(wavelength_up, wavelength_down) / spec.n_fs_upstream
     near = h / spec.fs_refinement
+    if spec.waterline_ratio > 0:
+        hull_panel = 2.0 * np.arccos(hull.centre_z / hull.radius) * hull.radius / spec.n_hull
+        near = min(near, spec.waterline_ratio * hull_panel)
     length_up = spec.domain_wavelengths * wavelength_up
     length_down = spec.domain_wavelengths * wavelength_down
     depth = max(spec.depth_wavelengths * max(wavelength_up, wavelength_down),

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cylinder_hydro.coefficients import Case, solve_case
-from cylinder_hydro.frequency_domain import solve_frequency_domain
+from cylinder_hydro.frequency_domain import FREQUENCY_GRID, solve_frequency_domain
 
 
 def _run(*args):
@@ -73,7 +73,7 @@ def test_coefficients_frequency_path():
     (rec,) = out["records"]
     assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force", "path"}
     assert rec["path"] == "frequency"
-    ref = solve_frequency_domain(Case.nondimensional(1.0, 0.07))
+    ref = solve_frequency_domain(Case.nondimensional(1.0, 0.07, grid=FREQUENCY_GRID))
     assert np.array(rec["A"]) == pytest.approx(ref.added_mass, rel=1e-9)
     assert np.array(rec["B"]) == pytest.approx(ref.damping, rel=1e-9)
     assert complex(*rec["exciting_force"]["sway"]) == pytest.approx(ref.exciting[0], rel=1e-9)

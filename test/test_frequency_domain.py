@@ -15,11 +15,12 @@ from reference.frequency_domain import solve
 from cylinder_hydro.coefficients import Case, RunSettings, solve_case
 from cylinder_hydro.frequency_domain import (
     DAMPING_ZONE,
+    FREQUENCY_GRID,
     FrequencyDomainModel,
     incident_amplitudes,
     solve_frequency_domain,
 )
-from cylinder_hydro.geometry import GridSpec
+from cylinder_hydro.geometry import GridSpec, Hull, build_grid
 from cylinder_hydro.waves import intrinsic_frequency, tau
 
 #: The paper's Froude numbers.
@@ -70,6 +71,33 @@ def test_incident_amplitudes_are_the_time_domain_wave():
 def test_default_resolution_against_multipoles(omega):
     errs = multipole_errors(omega)
     assert max(errs.values()) < 0.03, errs
+
+
+@pytest.mark.parametrize("nu", [0.16, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0])
+def test_offline_grid_against_multipoles(nu):
+    """The panels of `coefficients` meet 1 % everywhere in nu R = 0.16-2 (worst 0.56 %)."""
+    errs = multipole_errors(np.sqrt(nu), grid=FREQUENCY_GRID)
+    assert max(errs.values()) < 0.01, errs
+
+
+@pytest.mark.parametrize("draft", [0.6, 1.0, 1.4])
+def test_waterline_panels_follow_the_hull(draft):
+    """waterline_ratio caps the free-surface panels at the waterline, in long waves only."""
+    hull = Hull(1.0, draft)
+    hull_panel = 2 * np.arccos(hull.centre_z) / FREQUENCY_GRID.n_hull
+    for wavelength, capped in ((25.0, True), (3.0, False)):
+        grid = build_grid(hull, FREQUENCY_GRID, wavelength, wavelength)
+        plain = build_grid(hull, GridSpec(**{**FREQUENCY_GRID.__dict__, "waterline_ratio": 0.0}),
+                           wavelength, wavelength)
+        near = grid.lengths[grid.segments["fs_up"]][-1]  # the panel at the upstream waterline
+        assert near == pytest.approx(grid.lengths[grid.segments["fs_down"]][0])
+        if capped:
+            assert near <= 3.0 * hull_panel * 1.01  # _graded stretches by the fill factor
+            assert plain.lengths[plain.segments["fs_up"]][-1] > 2 * near
+        else:
+            np.testing.assert_array_equal(grid.start, plain.start)
+    with pytest.raises(ValueError, match="waterline_ratio"):
+        GridSpec(waterline_ratio=-1.0)
 
 
 @pytest.mark.parametrize("omega", [0.4, 1.5])
