@@ -25,7 +25,7 @@ import numpy as np
 
 from .coefficients import MODES, Case
 from .frequency_domain import FREQUENCY_GRID, solve_frequency_domain
-from .sweep import run_all
+from .sweep import batch_size, run_all
 
 #: nu R of the six-frequency set; w0 sqrt(R/g) = sqrt(nu R).
 SIX_NU = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
@@ -147,42 +147,68 @@ def sweep_cases(n: int) -> list[Case]:
     return cases[:n]
 
 
+def _half_sweep(cases: list[Case]) -> list:
+    """Return the serial sweep of ``cases`` (a plain worker process of `sweep_throughput`)."""
+    return run_all(solve_frequency_domain, cases, progress=False)
+
+
 def sweep_throughput(n: int, workers: int) -> dict:
     """Cases per second of an n-case sweep serially and on ``workers``; bytes per case.
 
-    On the frequency-domain path, the one ``coefficients`` takes by default.
+    On the frequency-domain path, the one ``coefficients`` takes by default: serially;
+    on a local dask cluster with the default batches and with one case per task (the
+    difference is dask's cost per task); and on ``workers`` plain processes, one share
+    of the cases each (what this machine gives two processes, without dask).  The
+    cluster's figures include its start and stop, which a sweep pays once.
     """
+    from concurrent.futures import ProcessPoolExecutor
+
     cases = sweep_cases(n)
-    out = {"cases": n, "workers": workers}
-    for key, w in (("serial", 1), ("cluster", workers)):
+    out = {"cases": n, "workers": workers, "batch": batch_size(n, workers)}
+    for key, w, batch in (("serial", 1, None), ("cluster", workers, None),
+                          ("cluster_unbatched", workers, 1)):
         t0 = time.perf_counter()
-        results = run_all(solve_frequency_domain, cases, workers=w, progress=False)
+        results = run_all(solve_frequency_domain, cases, workers=w, progress=False, batch=batch)
         out[f"{key}_s"] = time.perf_counter() - t0
         out[f"{key}_cases_per_s"] = n / out[f"{key}_s"]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers) as pool:
+        list(pool.map(_half_sweep, [cases[k::workers] for k in range(workers)]))
+    out["processes_s"] = time.perf_counter() - t0
+    out["processes_cases_per_s"] = n / out["processes_s"]
     # The cluster's start and stop, paid once per sweep: what a short sweep cannot hide.
     t0 = time.perf_counter()
     run_all(abs, [0, 1], workers=workers, progress=False)
     out["cluster_start_s"] = time.perf_counter() - t0
+    # dask's own cost per task: what one case per task adds over the batches, per worker.
+    tasks = n - -(-n // out["batch"])
+    out["task_overhead_s"] = (out["cluster_unbatched_s"] - out["cluster_s"]) * workers / tasks
     out["send_bytes"] = len(pickle.dumps(cases[0]))
     out["return_bytes"] = len(pickle.dumps(results[0]))
     out["case_s"] = out["serial_s"] / n
+    out["load"] = os.getloadavg()
     return out
 
 
 def scaling_on_paper(fig: dict, machines: int, cores: int = 2,
-                     link_mb_per_s: float = 100.0, task_overhead_s: float = 1e-3) -> dict:
+                     link_mb_per_s: float = 100.0, scheduler_s: float = 1e-3) -> dict:
     """Return the expected wall time (s) of the sweep on ``machines`` x ``cores`` workers.
 
-    Each case is independent (no shared state), so the time is n c / W for W workers and a
-    per-case cost c, plus the cluster's start (measured here; more machines start in
-    parallel), what the scheduler adds per case (about 1 ms of its own time, dask's
-    figure, which bounds the rate at ~1,000 cases/s whatever W) and the transfer of each
-    case and its result over a link of ``link_mb_per_s``.
+    Each case is independent (no shared state) and the cases travel in
+    :func:`~cylinder_hydro.sweep.batch_size` batches, T tasks for W workers: the time is
+    the cluster's start (measured here; more machines start in parallel) + n c / W for the
+    per-case cost c + (T / W) times the measured cost of a task on a worker + T times the
+    scheduler's own time per task (``scheduler_s``, about 1 ms, dask's figure; the
+    scheduler is one process) + the transfer of every case and its result over a link
+    of ``link_mb_per_s``.
     """
     n, c = fig["cases"], fig["case_s"]
     workers = machines * cores
+    tasks = -(-n // batch_size(n, workers))
     transfer = n * (fig["send_bytes"] + fig["return_bytes"]) / (link_mb_per_s * 1e6)
-    seconds = fig["cluster_start_s"] + max(n * c / workers, n * task_overhead_s) + transfer
+    seconds = (fig["cluster_start_s"] + n * c / workers
+               + tasks / workers * max(fig["task_overhead_s"], 0.0) + tasks * scheduler_s
+               + transfer)
     return {"machines": machines, "workers": workers, "seconds": seconds,
             "speedup": n * c / seconds}
 
@@ -217,11 +243,18 @@ def report(res: dict) -> None:
               f" {six['seconds']:.2f} s, worst error {err}{ratio}")
     if "sweep" in res:
         fig = res["sweep"]
-        print(f"{fig['cases']}-case sweep: serial {fig['serial_cases_per_s']:.2f} cases/s,"
-              f" {fig['workers']} workers {fig['cluster_cases_per_s']:.2f} cases/s"
-              f" (x{fig['cluster_cases_per_s'] / fig['serial_cases_per_s']:.2f});"
-              f" {fig['send_bytes']} B sent and {fig['return_bytes']} B returned per case;"
-              f" cluster start and stop {fig['cluster_start_s']:.1f} s")
+        ser = fig["serial_cases_per_s"]
+        print(f"{fig['cases']}-case sweep (load {fig['load'][0]:.1f}): serial {ser:.2f} cases/s;"
+              f" {fig['workers']} dask workers {fig['cluster_cases_per_s']:.2f} cases/s"
+              f" (x{fig['cluster_cases_per_s'] / ser:.2f}, {fig['batch']} cases per task),"
+              f" {fig['cluster_unbatched_cases_per_s']:.2f} cases/s one case per task"
+              f" (x{fig['cluster_unbatched_cases_per_s'] / ser:.2f}); {fig['workers']} plain"
+              f" processes {fig['processes_cases_per_s']:.2f} cases/s"
+              f" (x{fig['processes_cases_per_s'] / ser:.2f})")
+        print(f"  per case {1e3 * fig['case_s']:.1f} ms; dask's cost per task"
+              f" {1e3 * fig['task_overhead_s']:.1f} ms; {fig['send_bytes']} B sent and"
+              f" {fig['return_bytes']} B returned per case; cluster start and stop"
+              f" {fig['cluster_start_s']:.1f} s")
         for s in fig["on_paper"]:
             print(f"  on paper, {s['machines']} machines, {s['workers']} workers:"
-                  f" {s['seconds']:.0f} s (speed-up {s['speedup']:.0f})")
+                  f" {s['seconds']:.1f} s (speed-up {s['speedup']:.0f})")

@@ -1,16 +1,19 @@
 """Run many independent cases, serially or on a dask.distributed cluster, with progress on stderr.
 
-Each case factorises its own D1, so cases are independent and a cluster scales with
+Each case factorises its own matrices, so cases are independent and a cluster scales with
 workers. Every case runs with BLAS held to one thread, on one process as on a worker: a
-case is thousands of small (N ~ 300) products, for which threads cost more in
-synchronisation than they gain (docs/benchmarks.md), and workers must not oversubscribe
-their cores. The same code on the same inputs gives the same floats, so a sweep's
-results do not depend on where its cases ran.
+case is small dense algebra (N ~ 300), for which threads cost more in synchronisation
+than they gain (docs/benchmarks.md), and workers must not oversubscribe their cores. The
+same code on the same inputs gives the same floats, so a sweep's results do not depend on
+where its cases ran.
 
-A case that raises is reported (its label and the error, on stderr and as a `Failure`
-in its place) and the sweep goes on. A worker that dies takes its case with it; the
-scheduler runs the case again on another worker (dask's ``allowed-failures``, 3 by
-default), and only a case that kills every worker it is given becomes a `Failure`.
+On a cluster the cases travel in batches, a few per worker (:func:`batch_size`): a task
+costs the scheduler, the worker and the client a few milliseconds whatever it computes
+(docs/sweeps.md), as much as a short case. A case that raises is reported (its label and
+the error, on stderr and as a `Failure` in its place) and the sweep goes on. A worker that
+dies takes its batch with it; the scheduler runs the batch again on another worker (dask's
+``allowed-failures``, 3 by default), and only cases that kill every worker they are given
+become `Failure`s.
 """
 
 from __future__ import annotations
@@ -25,6 +28,18 @@ from threadpoolctl import threadpool_limits
 
 #: What to install when dask is missing (the ``sweep`` extra of setup.py).
 _DASK_HINT = "sweeps on a cluster need dask.distributed: pip install 'dask[distributed]'"
+
+#: dask settings of a local cluster's workers (docs/sweeps.md).  dask starts workers with
+#: MALLOC_TRIM_THRESHOLD_=65536, which also fixes glibc's mmap threshold: every (N, N)
+#: temporary is then mapped and faulted in afresh, 1.6 times a case's CPU time.  Its
+#: statistical profiler samples the computing thread every 10 ms and its event loop ticks
+#: every 20 ms: each takes the GIL from the case, which waits for them the longer the
+#: more the cores are shared.
+_LOCAL_WORKER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+}
 
 
 @dataclass(frozen=True)
@@ -43,13 +58,27 @@ class Failure:
     error: str
 
 
-def _run_one(func: Callable, item):
-    """Return func(item), or the error text for a `Failure`, with BLAS on one thread."""
+def _attempt(func: Callable, item) -> tuple[bool, object]:
+    """Return (True, func(item)), or (False, the error text) for a `Failure`."""
     try:
-        with threadpool_limits(1):
-            return True, func(item)
+        return True, func(item)
     except Exception as exc:  # reported as the case's failure; the sweep goes on
         return False, f"{type(exc).__name__}: {exc}"
+
+
+def _run_batch(func: Callable, items: Sequence) -> list[tuple[bool, object]]:
+    """Return `_attempt` of every item, with BLAS on one thread (limited once per batch)."""
+    with threadpool_limits(1):
+        return [_attempt(func, item) for item in items]
+
+
+def batch_size(cases: int, workers: int) -> int:
+    """Return the cases per task of a sweep on ``workers`` workers: four tasks per worker.
+
+    Enough tasks that a slow or lost worker leaves the others work to take over, few
+    enough that the per-task cost of dask is paid a handful of times per worker.
+    """
+    return max(1, -(-cases // (4 * max(1, workers))))
 
 
 def run_all(
@@ -59,6 +88,7 @@ def run_all(
     scheduler: str | None = None,
     label: Callable[[object], str] = str,
     progress: bool = True,
+    batch: int | None = None,
 ) -> list:
     """Return [func(item) for item in items], a `Failure` where func raised.
 
@@ -78,9 +108,13 @@ def run_all(
         Name of a case in the progress lines and failures.
     progress : bool
         One line per finished case on stderr (when there is more than one case).
+    batch : int, optional
+        Cases per task on a cluster (default :func:`batch_size` of the cases and workers).
     """
     if workers < 0:
         raise ValueError(f"workers must be at least 1 (or 0 for all cores), not {workers}")
+    if batch is not None and batch < 1:
+        raise ValueError(f"batch must be at least 1, not {batch}")
     workers = (os.cpu_count() or 1) if workers == 0 else workers
     show = progress and len(items) > 1
     start = time.perf_counter()
@@ -95,36 +129,47 @@ def run_all(
                   file=sys.stderr)
 
     if scheduler is None and (workers == 1 or len(items) <= 1):
-        for i, item in enumerate(items):
-            finish(i + 1, i, *_run_one(func, item))
+        with threadpool_limits(1):
+            for i, item in enumerate(items):
+                finish(i + 1, i, *_attempt(func, item))
         return results
-    for done, (i, ok, value) in enumerate(_on_cluster(func, items, workers, scheduler), 1):
+    cluster = _on_cluster(func, items, workers, scheduler, batch)
+    for done, (i, ok, value) in enumerate(cluster, 1):
         finish(done, i, ok, value)
     return results
 
 
-def _on_cluster(func: Callable, items: Sequence, workers: int, scheduler: str | None):
+def _on_cluster(func: Callable, items: Sequence, workers: int, scheduler: str | None,
+                batch: int | None):
     """Yield (index, ok, result or error text) of every item as the cluster finishes it."""
     try:
+        import dask
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise ValueError(_DASK_HINT) from None
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=min(workers, len(items)), threads_per_worker=1,
-                               processes=True, host="127.0.0.1", dashboard_address=None)
+        with dask.config.set(_LOCAL_WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=min(workers, len(items)), threads_per_worker=1,
+                                   processes=True, host="127.0.0.1", dashboard_address=None)
     client = Client(cluster if cluster is not None else scheduler)
     try:
-        # pure=False: equal items are distinct cases, each computed and reported.
-        futures = client.map(_run_one, [func] * len(items), items, pure=False)
-        index = {fut.key: i for i, fut in enumerate(futures)}
+        size = batch or batch_size(len(items), sum(client.nthreads().values()))
+        starts = range(0, len(items), size)
+        # pure=False: equal batches are distinct cases, each computed and reported.
+        futures = client.map(_run_batch, [func] * len(starts),
+                             [items[s:s + size] for s in starts], pure=False)
+        first = {fut.key: s for s, fut in zip(starts, futures, strict=True)}
         for fut in as_completed(futures):
-            i = index[fut.key]
+            s = first[fut.key]
             if fut.status == "error":  # the task itself failed: its workers died
                 exc = fut.exception()
-                yield i, False, f"{type(exc).__name__}: {exc}"
+                error = f"{type(exc).__name__}: {exc}"
+                outcomes = [(False, error)] * len(items[s:s + size])
             else:
-                yield (i, *fut.result())
+                outcomes = fut.result()
+            for k, (ok, value) in enumerate(outcomes):
+                yield s + k, ok, value
             fut.release()
     finally:
         client.close()

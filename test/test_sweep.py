@@ -12,7 +12,7 @@ import pytest
 from cylinder_hydro.cli import main
 from cylinder_hydro.coefficients import Case, RunSettings, solve_case
 from cylinder_hydro.geometry import GridSpec, Hull
-from cylinder_hydro.sweep import Failure, run_all
+from cylinder_hydro.sweep import Failure, batch_size, run_all
 
 distributed = pytest.importorskip("distributed")
 xarray = pytest.importorskip("xarray")
@@ -82,10 +82,29 @@ def test_a_worker_killed_mid_sweep_loses_no_case(serial, tmp_path, capfd):
     assert capfd.readouterr().err.count("[") >= len(cases)  # one progress line per case
 
 
+def _worker_settings(_):
+    import dask
+
+    return (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+            dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_local_workers_run_without_dasks_malloc_trim_and_profiler():
+    assert run_all(_worker_settings, [0, 1], workers=2, progress=False) == [(None, False)] * 2
+
+
+def test_batches_are_four_per_worker():
+    assert [batch_size(n, w) for n, w in ((1000, 2), (20, 2), (3, 2), (5, 0))] == [125, 3, 1, 2]
+    with pytest.raises(ValueError, match="batch"):
+        run_all(abs, [1, 2], batch=0)
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_failed_case_is_reported_with_its_parameters_and_the_rest_completes(workers, capfd):
     cases = _cases(8)
-    results = run_all(_fail_on_current, cases, workers=workers, label=_label)
+    # On the cluster in batches of 4: a failure inside a batch is its case's alone.
+    results = run_all(_fail_on_current, cases, workers=workers, label=_label,
+                      batch=4 if workers > 1 else None)
     failed = [(c, r) for c, r in zip(cases, results, strict=True) if isinstance(r, Failure)]
     assert [c.current for c, _ in failed] == [c.current for c in cases if c.current > 0.3]
     assert all(r.label == _label(c) and "refused on purpose" in r.error for c, r in failed)
