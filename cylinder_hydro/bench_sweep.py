@@ -77,7 +77,8 @@ def six_frequency_set(extra_args: tuple[str, ...] = (), repeats: int = 3) -> dic
         times.append(time.perf_counter() - t0)
         out = json.loads(done.stdout)
     return {"args": list(extra_args), "seconds": float(np.median(times)),
-            "seconds_all": times, "worst_error": worst_error(out["records"])}
+            "seconds_all": times, "worst_error": worst_error(out["records"]),
+            "load": os.getloadavg()[0]}
 
 
 #: The peer's case, run by the Python given to `peer_six_frequency_set`: a horizontal
@@ -129,7 +130,7 @@ def peer_six_frequency_set(python: str, resolution: tuple[int, int, int] = (5, 5
     out = json.loads(done.stdout.strip().splitlines()[-1])
     records = out["records"]
     return {"seconds": seconds, "panels": records[0]["panels"],
-            "worst_error": worst_error(records)}
+            "worst_error": worst_error(records), "load": os.getloadavg()[0]}
 
 
 def sweep_cases(n: int) -> list[Case]:
@@ -156,26 +157,30 @@ def sweep_throughput(n: int, workers: int) -> dict:
     """Cases per second of an n-case sweep serially and on ``workers``; bytes per case.
 
     On the frequency-domain path, the one ``coefficients`` takes by default: serially;
-    on a local dask cluster with the default batches and with one case per task (the
-    difference is dask's cost per task); and on ``workers`` plain processes, one share
-    of the cases each (what this machine gives two processes, without dask).  The
-    cluster's figures include its start and stop, which a sweep pays once.
+    on ``workers`` plain processes, one share of the cases each (what the machine gives
+    that many processes, without dask; their start included); and on a local dask
+    cluster with the default batches and with one case per task (the difference is
+    dask's cost per task).  The cluster's figures include its start and stop, which a
+    sweep pays once.
     """
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     cases = sweep_cases(n)
     out = {"cases": n, "workers": workers, "batch": batch_size(n, workers)}
-    for key, w, batch in (("serial", 1, None), ("cluster", workers, None),
-                          ("cluster_unbatched", workers, 1)):
-        t0 = time.perf_counter()
-        results = run_all(solve_frequency_domain, cases, workers=w, progress=False, batch=batch)
-        out[f"{key}_s"] = time.perf_counter() - t0
-        out[f"{key}_cases_per_s"] = n / out[f"{key}_s"]
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(workers) as pool:
+    results = run_all(solve_frequency_domain, cases, progress=False)
+    out["serial_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         list(pool.map(_half_sweep, [cases[k::workers] for k in range(workers)]))
     out["processes_s"] = time.perf_counter() - t0
-    out["processes_cases_per_s"] = n / out["processes_s"]
+    for key, batch in (("cluster", None), ("cluster_unbatched", 1)):
+        t0 = time.perf_counter()
+        run_all(solve_frequency_domain, cases, workers=workers, progress=False, batch=batch)
+        out[f"{key}_s"] = time.perf_counter() - t0
+    for key in ("serial", "processes", "cluster", "cluster_unbatched"):
+        out[f"{key}_cases_per_s"] = n / out[f"{key}_s"]
     # The cluster's start and stop, paid once per sweep: what a short sweep cannot hide.
     t0 = time.perf_counter()
     run_all(abs, [0, 1], workers=workers, progress=False)
@@ -235,12 +240,12 @@ def report(res: dict) -> None:
     if peer is not None:
         print(f"six-frequency U = 0 table, peer (Capytaine, L = 20 R, {peer['panels']} panels),"
               f" whole process: {peer['seconds']:.2f} s, worst error"
-              f" {100 * peer['worst_error']:.1f} %")
+              f" {100 * peer['worst_error']:.1f} % (load {peer['load']:.1f})")
     for six in res["six_frequency"]:
         err = "n/a" if six["worst_error"] is None else f"{100 * six['worst_error']:.2f} %"
         ratio = "" if peer is None else f"; peer / this {peer['seconds'] / six['seconds']:.1f}"
         print(f"six-frequency U = 0 table, coefficients {' '.join(six['args'])}, whole process:"
-              f" {six['seconds']:.2f} s, worst error {err}{ratio}")
+              f" {six['seconds']:.2f} s, worst error {err}{ratio} (load {six['load']:.1f})")
     if "sweep" in res:
         fig = res["sweep"]
         ser = fig["serial_cases_per_s"]
