@@ -322,10 +322,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--omega", type=_floats, required=True, help="w0*sqrt(R/g), intrinsic")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--path", choices=("auto", "time", "frequency"), default="auto",
-                   help="time-domain runs, or the harmonic solve of the same panels (damping"
-                        f" zones of {DAMPING_ZONE} wavelengths, no time step, no run length);"
-                        " auto (default): the harmonic solve unless --scheme,"
-                        " --steps-per-period or --periods is given")
+                   help="time-domain runs, or the harmonic solve (its own panels,"
+                        f" FREQUENCY_GRID; damping zones of {DAMPING_ZONE} wavelengths, no time"
+                        " step, no run length); auto (default): the harmonic solve unless"
+                        " --scheme, --steps-per-period or --periods is given")
     p.add_argument("--netcdf", default=None, metavar="FILE",
                    help="also write the table as NetCDF, in Capytaine's names (xarray)")
     _add_physics(p)
