@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from .coefficients import MODES, Case
-from .frequency_domain import solve_frequency_domain
-from .sweep import run_all
+from .frequency_domain import FREQUENCY_GRID, solve_frequency_domain
+from .sweep import batch_size, run_all
 
 #: nu R of the six-frequency set; w0 sqrt(R/g) = sqrt(nu R).
 SIX_NU = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0)
@@ -77,7 +77,8 @@ def six_frequency_set(extra_args: tuple[str, ...] = (), repeats: int = 3) -> dic
         times.append(time.perf_counter() - t0)
         out = json.loads(done.stdout)
     return {"args": list(extra_args), "seconds": float(np.median(times)),
-            "seconds_all": times, "worst_error": worst_error(out["records"])}
+            "seconds_all": times, "worst_error": worst_error(out["records"]),
+            "load": os.getloadavg()[0]}
 
 
 #: The peer's case, run by the Python given to `peer_six_frequency_set`: a horizontal
@@ -129,57 +130,90 @@ def peer_six_frequency_set(python: str, resolution: tuple[int, int, int] = (5, 5
     out = json.loads(done.stdout.strip().splitlines()[-1])
     records = out["records"]
     return {"seconds": seconds, "panels": records[0]["panels"],
-            "worst_error": worst_error(records)}
+            "worst_error": worst_error(records), "load": os.getloadavg()[0]}
 
 
 def sweep_cases(n: int) -> list[Case]:
-    """Return n distinct cases over the paper's Fn, w0 sqrt(R/g) in 0.4-1.5 and D/R in 0.8-1.2."""
+    """Return n distinct cases over the paper's Fn, w0 sqrt(R/g) in 0.4-1.5 and D/R in 0.8-1.2.
+
+    On the panels of `coefficients`' frequency path (FREQUENCY_GRID).
+    """
     from .geometry import Hull
 
     fns = (-0.035, 0.0, 0.035, 0.07)
     drafts = (0.8, 1.0, 1.2)
     per = int(np.ceil(n / (len(fns) * len(drafts))))
-    cases = [Case.nondimensional(w, fn, hull=Hull(1.0, d))
+    cases = [Case.nondimensional(w, fn, hull=Hull(1.0, d), grid=FREQUENCY_GRID)
              for d in drafts for fn in fns for w in np.linspace(0.4, 1.5, per)]
     return cases[:n]
+
+
+def _half_sweep(cases: list[Case]) -> list:
+    """Return the serial sweep of ``cases`` (a plain worker process of `sweep_throughput`)."""
+    return run_all(solve_frequency_domain, cases, progress=False)
 
 
 def sweep_throughput(n: int, workers: int) -> dict:
     """Cases per second of an n-case sweep serially and on ``workers``; bytes per case.
 
-    On the frequency-domain path, the one ``coefficients`` takes by default.
+    On the frequency-domain path, the one ``coefficients`` takes by default: serially;
+    on ``workers`` plain processes, one share of the cases each (what the machine gives
+    that many processes, without dask; their start included); and on a local dask
+    cluster with the default batches and with one case per task (the difference is
+    dask's cost per task).  The cluster's figures include its start and stop, which a
+    sweep pays once.
     """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
     cases = sweep_cases(n)
-    out = {"cases": n, "workers": workers}
-    for key, w in (("serial", 1), ("cluster", workers)):
+    out = {"cases": n, "workers": workers, "batch": batch_size(n, workers)}
+    t0 = time.perf_counter()
+    results = run_all(solve_frequency_domain, cases, progress=False)
+    out["serial_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        list(pool.map(_half_sweep, [cases[k::workers] for k in range(workers)]))
+    out["processes_s"] = time.perf_counter() - t0
+    for key, batch in (("cluster", None), ("cluster_unbatched", 1)):
         t0 = time.perf_counter()
-        results = run_all(solve_frequency_domain, cases, workers=w, progress=False)
+        run_all(solve_frequency_domain, cases, workers=workers, progress=False, batch=batch)
         out[f"{key}_s"] = time.perf_counter() - t0
+    for key in ("serial", "processes", "cluster", "cluster_unbatched"):
         out[f"{key}_cases_per_s"] = n / out[f"{key}_s"]
     # The cluster's start and stop, paid once per sweep: what a short sweep cannot hide.
     t0 = time.perf_counter()
     run_all(abs, [0, 1], workers=workers, progress=False)
     out["cluster_start_s"] = time.perf_counter() - t0
+    # dask's own cost per task: what one case per task adds over the batches, per worker.
+    tasks = n - -(-n // out["batch"])
+    out["task_overhead_s"] = (out["cluster_unbatched_s"] - out["cluster_s"]) * workers / tasks
     out["send_bytes"] = len(pickle.dumps(cases[0]))
     out["return_bytes"] = len(pickle.dumps(results[0]))
     out["case_s"] = out["serial_s"] / n
+    out["load"] = os.getloadavg()
     return out
 
 
 def scaling_on_paper(fig: dict, machines: int, cores: int = 2,
-                     link_mb_per_s: float = 100.0, task_overhead_s: float = 1e-3) -> dict:
+                     link_mb_per_s: float = 100.0, scheduler_s: float = 1e-3) -> dict:
     """Return the expected wall time (s) of the sweep on ``machines`` x ``cores`` workers.
 
-    Each case is independent (no shared state), so the time is n c / W for W workers and a
-    per-case cost c, plus the cluster's start (measured here; more machines start in
-    parallel), what the scheduler adds per case (about 1 ms of its own time, dask's
-    figure, which bounds the rate at ~1,000 cases/s whatever W) and the transfer of each
-    case and its result over a link of ``link_mb_per_s``.
+    Each case is independent (no shared state) and the cases travel in
+    :func:`~cylinder_hydro.sweep.batch_size` batches, T tasks for W workers: the time is
+    the cluster's start (measured here; more machines start in parallel) + n c / W for the
+    per-case cost c + (T / W) times the measured cost of a task on a worker + T times the
+    scheduler's own time per task (``scheduler_s``, about 1 ms, dask's figure; the
+    scheduler is one process) + the transfer of every case and its result over a link
+    of ``link_mb_per_s``.
     """
     n, c = fig["cases"], fig["case_s"]
     workers = machines * cores
+    tasks = -(-n // batch_size(n, workers))
     transfer = n * (fig["send_bytes"] + fig["return_bytes"]) / (link_mb_per_s * 1e6)
-    seconds = fig["cluster_start_s"] + max(n * c / workers, n * task_overhead_s) + transfer
+    seconds = (fig["cluster_start_s"] + n * c / workers
+               + tasks / workers * max(fig["task_overhead_s"], 0.0) + tasks * scheduler_s
+               + transfer)
     return {"machines": machines, "workers": workers, "seconds": seconds,
             "speedup": n * c / seconds}
 
@@ -206,19 +240,26 @@ def report(res: dict) -> None:
     if peer is not None:
         print(f"six-frequency U = 0 table, peer (Capytaine, L = 20 R, {peer['panels']} panels),"
               f" whole process: {peer['seconds']:.2f} s, worst error"
-              f" {100 * peer['worst_error']:.1f} %")
+              f" {100 * peer['worst_error']:.1f} % (load {peer['load']:.1f})")
     for six in res["six_frequency"]:
         err = "n/a" if six["worst_error"] is None else f"{100 * six['worst_error']:.2f} %"
         ratio = "" if peer is None else f"; peer / this {peer['seconds'] / six['seconds']:.1f}"
         print(f"six-frequency U = 0 table, coefficients {' '.join(six['args'])}, whole process:"
-              f" {six['seconds']:.2f} s, worst error {err}{ratio}")
+              f" {six['seconds']:.2f} s, worst error {err}{ratio} (load {six['load']:.1f})")
     if "sweep" in res:
         fig = res["sweep"]
-        print(f"{fig['cases']}-case sweep: serial {fig['serial_cases_per_s']:.2f} cases/s,"
-              f" {fig['workers']} workers {fig['cluster_cases_per_s']:.2f} cases/s"
-              f" (x{fig['cluster_cases_per_s'] / fig['serial_cases_per_s']:.2f});"
-              f" {fig['send_bytes']} B sent and {fig['return_bytes']} B returned per case;"
-              f" cluster start and stop {fig['cluster_start_s']:.1f} s")
+        ser = fig["serial_cases_per_s"]
+        print(f"{fig['cases']}-case sweep (load {fig['load'][0]:.1f}): serial {ser:.2f} cases/s;"
+              f" {fig['workers']} dask workers {fig['cluster_cases_per_s']:.2f} cases/s"
+              f" (x{fig['cluster_cases_per_s'] / ser:.2f}, {fig['batch']} cases per task),"
+              f" {fig['cluster_unbatched_cases_per_s']:.2f} cases/s one case per task"
+              f" (x{fig['cluster_unbatched_cases_per_s'] / ser:.2f}); {fig['workers']} plain"
+              f" processes {fig['processes_cases_per_s']:.2f} cases/s"
+              f" (x{fig['processes_cases_per_s'] / ser:.2f})")
+        print(f"  per case {1e3 * fig['case_s']:.1f} ms; dask's cost per task"
+              f" {1e3 * fig['task_overhead_s']:.1f} ms; {fig['send_bytes']} B sent and"
+              f" {fig['return_bytes']} B returned per case; cluster start and stop"
+              f" {fig['cluster_start_s']:.1f} s")
         for s in fig["on_paper"]:
             print(f"  on paper, {s['machines']} machines, {s['workers']} workers:"
-                  f" {s['seconds']:.0f} s (speed-up {s['speedup']:.0f})")
+                  f" {s['seconds']:.1f} s (speed-up {s['speedup']:.0f})")
