@@ -26,11 +26,11 @@ samples behind the stream and the output after sample n is the estimate for that
 earlier sample, with its time: the kernels' future taps are then data rather than
 prediction (exact at L >= the kernels' future span, docs/irregular.md).
 
-A free body (``body="free"``) moves in sway and heave by eq. (12) of
-:mod:`cylinder_hydro.motions`, integrated by Crank-Nicolson with the added mass and
-damping fitted (`solve_case`) for each model, and its motion is fed back through
-the body condition of a second copy of the model; the drift then includes the
-motion terms. The mean second-order force is the running mean of
+A free body (``body="free"``) moves in sway and heave by M X'' + R X = F, F the
+force of the model's own field, incident, diffracted and radiated by the motion,
+coupled implicitly in each step (:mod:`cylinder_hydro.body_motion`): no added mass
+or damping is fitted, so the motion is right at every frequency the model resolves,
+as an irregular sea needs; the drift then includes the motion terms. The mean second-order force is the running mean of
 :meth:`cylinder_hydro.drift.SecondOrderForce.instantaneous`.
 
 Models. D1 depends on the current U, the step and the frequency the domain and
@@ -78,7 +78,8 @@ from typing import Any
 
 import numpy as np
 
-from .coefficients import Case, ramp, solve_case
+from .body_motion import BodyMotion, DirectCoupling
+from .coefficients import ramp
 from .current_filter import CurrentFilter, check_filter
 from .drift import SecondOrderForce
 from .geometry import GridSpec, Hull
@@ -94,7 +95,6 @@ from .incident_filter import (
 )
 from .model import ModelSpec, TimeDomainModel, check_damping_zone
 from .model_pool import ModelPool
-from .motions import CrankNicolson, EquationsOfMotion
 from .wave_analysis import (
     RegularWaveEstimator,
     SpectralComponent,
@@ -150,8 +150,8 @@ class EstimatorConfig:
         Encounter frequency (rad/s) of the waves, or 0 to identify it from the
         stream. A given frequency needs at least 8 steps per period.
     body : str
-        "fixed" (restrained) or "free" (sway and heave by eq. (12) of
-        :mod:`cylinder_hydro.motions`, with A, B fitted for each model).
+        "fixed" (restrained) or "free" (sway and heave coupled to the model's field,
+        :mod:`cylinder_hydro.body_motion`).
     drift_window : float
         Averaging window of the mean second-order force (s), > 0.
     fs_condition : str
@@ -485,14 +485,14 @@ class _Built:
     ----------
     model : TimeDomainModel
         Assembled and factorised.
-    eom : EquationsOfMotion or None
-        Eq. (12) with the fitted added mass and damping (free body), else None.
+    coupling : DirectCoupling or None
+        The free body's coupling to ``model`` (free body), else None.
     incident : _IncidentParts
         Its incident kernels and second-order force, built on ``model``.
     """
 
     model: TimeDomainModel
-    eom: EquationsOfMotion | None
+    coupling: DirectCoupling | None
     incident: _IncidentParts
 
 
@@ -511,10 +511,9 @@ class _Slot:
     the slot copies only state (a few arrays of the panel count), so this costs well below
     a sample period (`cylinder-hydro bench`, node switch).
 
-    A free body steps two copies of the model (same matrices and factorisation): the
-    restrained one gives the exciting force that drives eq. (12) (Crank-Nicolson), the
-    coupled one adds that motion's body condition, so that its potential is incident +
-    diffracted + radiated, as the second pass of :func:`cylinder_hydro.motions.coupled_run`.
+    A free body moves with the model's field (:class:`~cylinder_hydro.body_motion.BodyMotion`):
+    each step the motion is solved with the force and the state corrected by its
+    radiation, so the one model's potential is incident + diffracted + radiated.
     The incident field comes from the model's :class:`_IncidentParts`.
     """
 
@@ -525,34 +524,28 @@ class _Slot:
         self.steps = 0
         self.forced_steps = 0  # steps with the incident wave, the ramp's clock
         self.forcing = np.zeros(model.grid.size)
-        self.coupled = None
-        self.integrator = None
-        if built.eom is not None:
-            self.coupled = _own_state(built.model)
-            self.integrator = CrankNicolson(built.eom, model.spec.dt)
+        self.body = None if built.coupling is None else BodyMotion(built.coupling)
         incident = built.incident
-        self.second_order = incident.second_order.bound_to(
-            self.coupled if self.coupled is not None else model)
+        self.second_order = incident.second_order.bound_to(model)
         self.X, self.X_dot = np.zeros(2), np.zeros(2)
         self.span, self.band_top = incident.span, incident.band_top
         self.kernels, self._parts = incident.kernels, incident.parts
 
-    def step(self, window: np.ndarray | None):
+    def step(self, window: np.ndarray | None, leader: _Slot | None = None):
         """Advance one step; return (F1 (2,) N/m, F2 (2,) N/m or None).
 
         ``window`` holds the elevation (m) ``span`` samples on each side of the sample
         stepped, or is None before there is one (the model then steps unforced). F1 is
         the linear force of the unsteady potential on the body: the exciting force of
         the restrained body, and for a free body the force of the coupled field
-        (exciting plus radiation by the motion).
+        (exciting plus radiation by the motion). A free body given a ``leader`` slot
+        (already stepped to this sample) follows its motion, ramped in with the wave.
         """
         model = self.model
         self.forcing[:] = 0.0
         self.steps += 1
         if window is None:
-            model.step(self.forcing)
-            if self.coupled is not None:
-                self.coupled.step(self.forcing)
+            model.step(self.forcing)  # from rest, unforced: the body stays at rest
             return np.zeros(2), None
         # As in diffraction_run, the k-th forced step has the ramp at k dt.
         self.forced_steps += 1
@@ -566,10 +559,10 @@ class _Slot:
         incident_p = values[n:m]
         p = model.step(self.forcing) + incident_p
         force = model.pressure.integrate(p)
-        if self.coupled is not None:
-            self.X, self.X_dot = self.integrator.step(force)
-            model.body_forcing(self.X, self.X_dot, self.forcing)  # on top of the incident
-            force = model.pressure.integrate(self.coupled.step(self.forcing) + incident_p)
+        if self.body is not None:
+            follow = None if leader is None or leader.body is None else leader.body
+            force = self.body.step(model, force, follow, gain)
+            self.X, self.X_dot = self.body.position, self.body.velocity
         second = self.second_order.instantaneous(values[m:], 0.0, self.X, self.X_dot)
         return force, second
 
@@ -967,21 +960,13 @@ class WaveLoadEstimator:
         )
 
     def _build(self, key: tuple[float, float]) -> _Built:
-        """Assemble the model of ``key``, its incident parts and a free body's eq. (12).
+        """Assemble the model of ``key``, its incident parts and a free body's coupling.
 
         In the worker thread: all of it takes a good part of a second.
         """
         model = TimeDomainModel(self._spec(key))
-        eom = None
-        if self.config.body == "free":
-            cfg, spec = self.config, model.spec
-            w0 = intrinsic_frequency(np.array([key[1]]), key[0], cfg.gravity, cfg.fs_condition)
-            case = Case(omega0=float(w0[0]), current=key[0], hull=spec.hull,
-                        fs_condition=cfg.fs_condition, rho=cfg.density, g=cfg.gravity,
-                        grid=cfg.grid)
-            # solve_case runs at its own step, 1/50 of the period, on a model of its own.
-            eom = EquationsOfMotion.from_coefficients(solve_case(case), model)
-        return _Built(model, eom, _IncidentParts(model))
+        coupling = DirectCoupling(model) if self.config.body == "free" else None
+        return _Built(model, coupling, _IncidentParts(model))
 
     def _make_slot(self, key: tuple[float, float], built: _Built) -> _Slot:
         """Take a built model into use: a slot of its own state (stepping thread, cheap)."""
@@ -1042,7 +1027,10 @@ class WaveLoadEstimator:
             X, X_dot = active.X, active.X_dot
         if pending is not None:
             own = None if window is None else window[span - pending.span:span + pending.span + 1]
-            f_new, s_new = pending.step(own)
+            # A free body follows the output's motion until it is blended in.
+            leader = active if active is not None and pool.blend_weight(pending) == 0.0 \
+                else None
+            f_new, s_new = pending.step(own, leader)
             weight = pool.blend_weight(pending)
             if weight > 0.0:
                 force = (1.0 - weight) * force + weight * f_new

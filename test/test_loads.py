@@ -312,13 +312,18 @@ def test_free_body_motion_matches_the_rao(fn):
     t = np.array([o.time for o in chosen])
     x = np.array([o.motion.position for o in chosen])
     v = np.array([o.motion.velocity for o in chosen])
-    _, x_hat = harmonic_fit(t, x, w)
+    # The free sway has no restoring and no damping at zero frequency: it keeps the
+    # velocity the ramp's impulse gave it (body_motion), a drift fitted with the harmonic.
+    basis = np.column_stack([np.ones_like(t), t, np.cos(w * t), np.sin(w * t)])
+    coef = np.linalg.lstsq(basis, x, rcond=None)[0]
+    x_hat = coef[2] - 1j * coef[3]
     _, v_hat = harmonic_fit(t, v, w)
     ratio = x_hat / (amplitude * np.exp(1j * phase)) / rao
     np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.02)
     np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.02)
     # The velocity is the motion's rate: i w X.
     np.testing.assert_allclose(v_hat, 1j * w * x_hat, rtol=0.02)
+    assert abs(coef[1][1]) < 1e-3 * abs(w * x_hat[1])  # heave, with its restoring, does not drift
     assert all(o.motion is not None and np.all(np.isfinite(o.first_order)) for o in outputs)
 
 
