@@ -30,7 +30,8 @@ A free body (``body="free"``) moves in sway and heave by M X'' + R X = F, F the
 force of the model's own field, incident, diffracted and radiated by the motion,
 coupled implicitly in each step (:mod:`cylinder_hydro.body_motion`): no added mass
 or damping is fitted, so the motion is right at every frequency the model resolves,
-as an irregular sea needs; the drift then includes the motion terms. The mean second-order force is the running mean of
+as an irregular sea needs; the drift then includes the motion terms. The mean
+second-order force is the running mean of
 :meth:`cylinder_hydro.drift.SecondOrderForce.instantaneous`.
 
 Models. D1 depends on the current U, the step and the frequency the domain and

@@ -197,9 +197,13 @@ def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
 
 
 def _without_low_frequencies(error, t, w_low):
-    """``error`` (len(t), m) less its least-squares fit by 1, t and the harmonics of the
-    record below w_low (rad/s): what is left is its content in the wave band."""
-    w = 2 * math.pi / (t[-1] - t[0]) * np.arange(1, int(w_low * (t[-1] - t[0]) / (2 * math.pi)) + 1)
+    """Return ``error`` (len(t), m) less its least-squares fit by low frequencies.
+
+    The fit is by 1, t and the harmonics of the record below w_low (rad/s): what is left
+    is the error's content in the wave band.
+    """
+    span = t[-1] - t[0]
+    w = 2 * math.pi / span * np.arange(1, int(w_low * span / (2 * math.pi)) + 1)
     basis = np.column_stack([np.ones_like(t), t - t.mean(), np.cos(np.outer(t, w)),
                              np.sin(np.outer(t, w))])
     return error - basis @ np.linalg.lstsq(basis, error, rcond=None)[0]
