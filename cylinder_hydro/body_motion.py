@@ -5,7 +5,8 @@ The body, per metre, sway (index 0) and heave (index 1), obeys
     M X'' + R X = F(t),
 
 with M the body mass, R = R_hs + C the restoring matrix of
-:func:`cylinder_hydro.motions.restoring_matrix` and F the linear force of the total
+:func:`cylinder_hydro.motions.restoring_matrix` plus a soft sway spring (below) and F
+the linear force of the total
 unsteady potential: incident, diffracted and radiated by X. No added mass or damping
 is fitted: the radiation force, with its memory, is the model's own field, right at
 every frequency the model resolves (an irregular sea), where eq. (12) of
@@ -35,9 +36,14 @@ field's.
 A model taken into use while another steps (a retuning) starts from rest; its body
 follows the stepping model's motion (prescribed, ramped in with the wave) until it is
 blended in, and moves freely from that state on, so that a switch never restarts the
-motion. The free sway has no restoring force and, at zero frequency, no damping: the
-velocity the start of the first model gives it (the ramp's impulse) stays, and the
-sway position drifts at it (docs/irregular.md).
+motion. The free sway has no restoring force and, at zero frequency, no damping: any
+impulse (the ramp at the start of the first model, the small mismatch of a new model's
+radiation memory at a hand-over) would set it drifting without bound, and the
+second-order force, linearised in X, would take the drifted position for a motion. A
+soft spring M (SWAY_CENTRING w_tune)^2 keeps that rigid-body mode a bounded oscillation
+at 1/20 of the tuning frequency, far below the sea; it changes the sway response at
+wave frequency w by (SWAY_CENTRING w_tune / w)^2, 0.25 % at the tuning frequency
+(docs/irregular.md).
 """
 
 from __future__ import annotations
@@ -47,6 +53,11 @@ import scipy.linalg as la
 
 from .model import TimeDomainModel
 from .motions import mass_matrix, restoring_matrix
+
+#: Natural frequency of the soft sway spring over the tuning frequency (see the module
+#: docstring): the free sway's rigid-body mode stays bounded, at a cost of
+#: (SWAY_CENTRING w_tune / w)^2 in the sway response at wave frequency w.
+SWAY_CENTRING = 0.05
 
 
 class DirectCoupling:
@@ -88,6 +99,7 @@ class DirectCoupling:
             for phi, phin in zip(self.response_phi.T, self.response_phin.T, strict=True)])
         self.mass = mass_matrix(spec.hull, spec.rho, mass)
         self.restoring = restoring_matrix(model)
+        self.restoring[0, 0] += self.mass[0, 0] * (SWAY_CENTRING * spec.omega_e) ** 2
         self.dt = spec.dt
         dt, Kv = self.dt, self.force[:, 2:]
         self._stiffness = self.restoring - self.force[:, :2]  # R - K_x
