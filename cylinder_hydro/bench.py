@@ -179,6 +179,7 @@ NODE_CASES = (
     ("fixed irregular 50 tones", {"body": "fixed", "max_components": 50}),
     ("fixed irregular 50 tones, latency Tp", {"body": "fixed", "max_components": 50,
                                               "latency": 2.0}),
+    ("free irregular 50 tones", {"body": "free", "max_components": 50}),
 )
 NODE_WARMUP, NODE_STEPS = 1500, 2000
 _NODE_U = 0.2

@@ -312,8 +312,9 @@ def test_free_body_motion_matches_the_rao(fn):
     t = np.array([o.time for o in chosen])
     x = np.array([o.motion.position for o in chosen])
     v = np.array([o.motion.velocity for o in chosen])
-    # The free sway has no restoring and no damping at zero frequency: it keeps the
-    # velocity the ramp's impulse gave it (body_motion), a drift fitted with the harmonic.
+    # The free sway's rigid-body mode (body_motion: a soft spring at 1/20 of the wave
+    # frequency, no damping) carries the ramp's impulse: over three periods a mean and a
+    # drift, fitted with the harmonic.
     basis = np.column_stack([np.ones_like(t), t, np.cos(w * t), np.sin(w * t)])
     coef = np.linalg.lstsq(basis, x, rcond=None)[0]
     x_hat = coef[2] - 1j * coef[3]
