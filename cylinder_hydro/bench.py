@@ -370,7 +370,13 @@ def node_worker_jobs(repeats: int = 3) -> dict:
     ``repeats`` runs on this thread. A step waits for neither when each takes less than
     its budget, the ``build_delay`` of samples that a real-time stream gives it.
     """
-    from .incident_filter import PREDICTOR_SPREAD, PREDICTOR_WINDOW, fit_predictor, kernel_span
+    from .incident_filter import (
+        PREDICTOR_SPREAD,
+        PREDICTOR_WINDOW,
+        band,
+        fit_predictor,
+        kernel_span,
+    )
     from .loads import EstimatorConfig
     from .wave_analysis import decompose_window
 
@@ -384,7 +390,7 @@ def node_worker_jobs(repeats: int = 3) -> dict:
         decompose_window(window, dt, 0.0, config.max_components)
 
     def predictor():
-        fit_predictor(eta, horizon, dt, PREDICTOR_SPREAD * wp)
+        fit_predictor(eta, horizon, dt, PREDICTOR_SPREAD * wp, band(wp, 0.0, config.gravity)[1])
 
     return {"decomposition_s": float(max(_timeit(decomposition, repeats))),
             "predictor_fit_s": float(max(_timeit(predictor, repeats))),

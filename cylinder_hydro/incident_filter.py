@@ -21,9 +21,10 @@ The kernels are not causal.  A point upstream of x = 0 sees the wave before x = 
 does, and the hull's diffraction forcing spreads the wave's arrival over its group
 delay |x| / c_g: the value at sample m needs eta up to m + F (F ``future`` samples).
 With a latency of L samples (:class:`ElevationWindow`), the estimate for sample m is
-made when sample m + L has arrived; the taps beyond it, F - L of them, are filled by
-a linear predictor of the elevation fitted on the stream (:class:`ElevationPredictor`),
-refitted off the stepping path and cross-faded between fits.  At L >= F no prediction
+made when sample m + L has arrived; the taps beyond it, F - L of them, and the last
+samples received are filled by a linear predictor of the band-limited elevation fitted
+on the stream (:func:`fit_predictor`, :class:`Predictor`), refitted off the stepping
+path and cross-faded between fits.  At L >= F no prediction
 is needed and the field is the exact linear one up to the kernel design error.
 
 Where it stops working: waves from several directions (the elevation at one point does
@@ -38,6 +39,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -164,54 +166,121 @@ def kernel_span(w_tune: float, current: float, radius: float, g: float, dt: floa
 
 #: Elevation history the predictor is fitted on, at most (s).
 PREDICTOR_WINDOW = 40.0
-#: Past taps of the predictor, and their spacing (samples): 6 s of history at 0.05 s.
-_PREDICTOR_TAPS = 60
+#: Past taps of the predictor, one sample apart (6 s of history at 0.05 s): every
+#: estimate it makes is a filter of them, whose response above the kernels' band is
+#: penalised, so the taps must resolve the whole frequency range up to Nyquist.
+_PREDICTOR_TAPS = 120
 _PREDICTOR_MIN_TAPS = 10
-_PREDICTOR_STRIDE = 2
-#: Ridge of the predictor's normal equations, relative to their mean diagonal.
-_PREDICTOR_RIDGE = 1e-10
+#: Weight of the response above twice the band in the fit, relative to the mean diagonal
+#: of its normal equations: as if the record held white noise of that power fraction
+#: there, so that an estimate of the band-limited elevation passes little of it.
+_PREDICTOR_STOP_WEIGHT = 1e-2
+#: The ridges generalised cross-validation chooses from, relative to the mean diagonal of
+#: the normal equations: half decades from 1e-4, a measurement noise of 1 % of the
+#: record's rms, which a noise-free record would not ask for but which bounds the
+#: forecast of waves the record does not hold (docs/irregular.md), to 0.1.
+_PREDICTOR_RIDGES = tuple(10.0 ** (k / 2) for k in range(-8, -1))
 #: Frequency shift of the predictor's fit copies over the peak frequency (fit_predictor).
 PREDICTOR_SPREAD = 0.035
 
 
-def _taps(n_samples: int, horizon: int) -> int:
+@dataclass(frozen=True)
+class Predictor:
+    """Linear estimates of the band-limited elevation around the newest sample.
+
+    Row i of ``matrix`` estimates the elevation, band-limited as in
+    :func:`fit_predictor`, at offset i - back + 1 samples from the newest (the last
+    ``back`` samples and ``horizon`` samples ahead); column j multiplies the sample j
+    before the newest.  ``ridge`` holds the relative ridge the fit chose for each row.
+    """
+
+    matrix: np.ndarray
+    back: int
+    ridge: np.ndarray
+
+    @property
+    def horizon(self) -> int:
+        """Samples ahead of the newest that the predictor estimates."""
+        return self.matrix.shape[0] - self.back
+
+
+def _band_limit(dt: float, w_top: float) -> tuple[np.ndarray, float]:
+    """Zero-phase FIR (2 h + 1 taps) passing [0, w_top] and stopping above 2 w_top; stop (rad/s).
+
+    A raised-cosine transition from w_top to the stop frequency (2 w_top, at most 0.9 of
+    Nyquist), designed by frequency sampling under a Hann window of a few transition
+    periods.
+    """
+    w_nyq = math.pi / dt
+    top = min(w_top, 0.45 * w_nyq)
+    stop = min(2.0 * top, 0.9 * w_nyq)
+    h = max(2, math.ceil(1.5 * 2.0 * math.pi / ((stop - top) * dt)))
+    w = np.linspace(0.0, w_nyq, 4096)
+    lags = np.arange(-h, h + 1)
+    b = np.trapezoid(taper(w, top, stop)[None, :] * np.cos(np.outer(lags * dt, w)), w, axis=1)
+    b *= (dt / math.pi) * (0.5 + 0.5 * np.cos(math.pi * lags / (h + 1)))
+    return b, stop
+
+
+def _taps(n_samples: int, horizon: int, half: int) -> int:
     """Most taps, up to :data:`_PREDICTOR_TAPS`, whose fit on n_samples has rows for them.
 
-    The rows of the fit (with the two shifted copies, three per sample that has its taps
-    and targets) must at least number the taps.
+    Rows are the samples with their taps and, for every offset the predictor estimates
+    (as many back as taps, ``horizon`` ahead), the ``half`` samples either side that
+    band-limit it; with the two shifted copies, three per row, they must number the taps.
     """
-    s = _PREDICTOR_STRIDE
-    return min(_PREDICTOR_TAPS, int((n_samples - horizon + s) // (s + 1.0 / 3.0)))
+    return min(_PREDICTOR_TAPS, int((n_samples - horizon - 2 * half + 1) // (4.0 / 3.0)))
 
 
-def minimum_fit_samples(horizon: int) -> int:
+def minimum_fit_samples(horizon: int, dt: float, w_top: float) -> int:
     """Return the fewest samples :func:`fit_predictor` takes for ``horizon`` steps ahead.
 
     Enough for :data:`_PREDICTOR_MIN_TAPS` taps: a short record is fitted with fewer taps
-    (an early, rougher predictor; exact all the same for a regular wave), so that the
-    model is forced a few seconds after the start.
+    (an early, rougher predictor), so that the model is forced a few seconds after the
+    start.  ``dt`` (s) and ``w_top`` (rad/s) as for :func:`fit_predictor`.
     """
-    n = horizon + (_PREDICTOR_MIN_TAPS - 1) * _PREDICTOR_STRIDE
-    while _taps(n, horizon) < _PREDICTOR_MIN_TAPS:
+    half = (len(_band_limit(dt, w_top)[0]) - 1) // 2
+    n = horizon + 2 * half + _PREDICTOR_MIN_TAPS
+    while _taps(n, horizon, half) < _PREDICTOR_MIN_TAPS:
         n += 1
     return n
 
 
-def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float) -> np.ndarray:
-    """Direct multi-step linear predictor of the elevation, by least squares.
+def _stop_band_gram(taps: int, theta: float) -> np.ndarray:
+    """Toeplitz (taps, taps): (1 / pi) int_theta^pi cos(t (j - k)) dt, the stop band's energy form.
 
-    eta[r + q] ~ sum_o P[q - 1, o] eta[r - stride o] for q = 1 .. horizon, fitted on
-    every r of ``samples`` that has its taps and targets, ridge :data:`_PREDICTOR_RIDGE`.
-    The least-squares predictor composed with the kernels' future taps is the
-    least-squares causal filter of the field (the fit is linear in its target), the
-    floor of docs/irregular.md.
+    c' R c is the energy of the filter c above theta (rad per sample) as a fraction of
+    the whole band's: R is the identity for theta = 0.
+    """
+    d = np.arange(taps, dtype=float)
+    c = np.empty(taps)
+    c[0] = (math.pi - theta) / math.pi
+    c[1:] = -np.sin(theta * d[1:]) / (math.pi * d[1:])
+    return c[np.abs(d[:, None] - d[None, :]).astype(int)]
 
-    The record is fitted together with its copies shifted in frequency by +-``spread``
-    (x cos(spread t) and x sin(spread t), times sqrt 2): fitted on a regular wave
-    alone, the predictor is exact for that wave and unbounded for any other, so that
-    a wave whose frequency starts to change would be forecast with errors of the
-    size of the wave itself; the shifted copies make it hold for frequencies within
-    the spread of those in the record.
+
+def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
+                  w_top: float) -> Predictor:
+    """Linear estimates of the band-limited elevation over the last samples and ahead.
+
+    The target is the elevation band-limited to [0, w_top] (a zero-phase filter tapering
+    to zero at 2 w_top, :func:`_band_limit`), at every offset from ``taps`` - 1 samples
+    back to ``horizon`` ahead of a row; each is fitted by least squares on the last
+    ``taps`` samples, one apart, over every row of ``samples`` that has them.  What the
+    kernels are given near the newest sample is then a filter of the stream that passes
+    little above the band, so that measurement noise and out-of-band content do not reach
+    the model through the junction of data and forecast (docs/irregular.md), and the
+    least-squares estimate composed with the kernels is the least-squares causal filter
+    of each field (the fit is linear in its target), the floor of docs/irregular.md.
+
+    Regularisation: the filters' response above twice the band is penalised
+    (:data:`_PREDICTOR_STOP_WEIGHT`), and each offset's ridge is chosen from
+    :data:`_PREDICTOR_RIDGES` by generalised cross-validation: a noisy record asks for
+    more, a noise-free one for the floor, which bounds the forecast of waves the record
+    does not hold (a least-squares predictor fitted on a few tones is exact for them and
+    unbounded for others).  The record is fitted together with its copies shifted in
+    frequency by +-``spread`` (x cos(spread t) and x sin(spread t), times sqrt 2), so
+    that the forecast holds for frequencies within the spread of those in the record.
 
     Parameters
     ----------
@@ -223,41 +292,66 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float) -
         Sample interval (s).
     spread : float
         Frequency shift of the copies (rad/s), >= 0.
+    w_top : float
+        Top of the band the estimates pass (rad/s): the kernels' taper end.
 
     Returns
     -------
-    np.ndarray of shape (horizon, taps)
-        Column o multiplies eta[r - stride o]; taps is :data:`_PREDICTOR_TAPS`, or fewer
-        for a short record (at least :data:`_PREDICTOR_MIN_TAPS`).
+    Predictor
+        ``taps`` rows back (:data:`_PREDICTOR_TAPS`, or fewer for a short record, at
+        least :data:`_PREDICTOR_MIN_TAPS`) and ``horizon`` ahead.
     """
     samples = np.asarray(samples, float)
-    p, s = _taps(len(samples), horizon), _PREDICTOR_STRIDE
-    if len(samples) < minimum_fit_samples(horizon):
-        raise ValueError(f"{len(samples)} samples are too few for a predictor of "
-                         f"{p} taps and {horizon} steps ahead")
-    rows = np.arange((p - 1) * s, len(samples) - horizon)
-    phase = spread * dt * np.arange(len(samples))
-    normal, rhs = np.zeros((p, p)), np.zeros((p, horizon))
+    b, stop = _band_limit(dt, w_top)
+    half = (len(b) - 1) // 2
+    n = len(samples)
+    if n < minimum_fit_samples(horizon, dt, w_top):
+        raise ValueError(f"{n} samples are too few for a predictor of {horizon} steps "
+                         f"ahead (at least {minimum_fit_samples(horizon, dt, w_top)})")
+    p = _taps(n, horizon, half)
+    offsets = np.arange(1 - p, horizon + 1)
+    rows = np.arange(p - 1 + half, n - horizon - half)
+    gram, rhs = np.zeros((p, p)), np.zeros((p, len(offsets)))
+    energy = np.zeros(len(offsets))
+    phase = spread * dt * np.arange(n)
     for x in (samples, math.sqrt(2.0) * np.cos(phase) * samples,
               math.sqrt(2.0) * np.sin(phase) * samples):
-        X = x[rows[:, None] - s * np.arange(p)]
-        normal += X.T @ X
-        rhs += X.T @ x[rows[:, None] + np.arange(1, horizon + 1)]
-    scale = np.trace(normal) / p
-    if not scale > 0.0:
-        return np.zeros((horizon, p))  # a flat record predicts itself: zero
-    normal += _PREDICTOR_RIDGE * scale * np.eye(p)
-    return np.linalg.solve(normal, rhs).T
+        limited = np.convolve(x, b, mode="valid")  # limited[i] is at sample i + half
+        X = x[rows[:, None] - np.arange(p)]
+        Y = limited[rows[:, None] + offsets - half]
+        gram += X.T @ X
+        rhs += X.T @ Y
+        energy += np.sum(Y**2, axis=0)
+    scale = np.trace(gram) / p
+    if not scale > 0.0:  # a flat record predicts itself: zero
+        return Predictor(np.zeros((len(offsets), p)), p, np.zeros(len(offsets)))
+    normal = gram + _PREDICTOR_STOP_WEIGHT * scale * _stop_band_gram(p, stop * dt)
+    # Generalised cross-validation of each offset's ridge, in the eigenvectors V of the
+    # penalised normal equations: (normal + r I)^-1 = V (d + r)^-1 V'.
+    d, V = np.linalg.eigh(normal)
+    Z, G = V.T @ rhs, V.T @ gram @ V
+    count = len(rows)  # the shifted copies add no independent rows
+    scores, solutions = [], []
+    for ridge in _PREDICTOR_RIDGES:
+        inverse = 1.0 / (d + ridge * scale)
+        W = Z * inverse[:, None]  # V' C, a column per offset
+        residual = energy - 2.0 * np.sum(W * Z, axis=0) + np.sum(W * (G @ W), axis=0)
+        scores.append(residual / (count - np.sum(np.diag(G) * inverse)) ** 2)
+        solutions.append(W)
+    choice = np.argmin(np.array(scores), axis=0)
+    W = np.array(solutions)[choice, :, np.arange(len(offsets))]  # (offsets, p)
+    return Predictor(W @ V.T, p, np.array(_PREDICTOR_RIDGES)[choice])
 
 
 class ElevationWindow:
     """The elevation history around the sample the model steps at, with the future predicted.
 
     The model steps ``latency`` samples behind the stream: after sample n has arrived it
-    steps at m = n - latency, whose kernels need eta[m - past .. m + future].  What has
-    not arrived yet (future - latency samples, if positive) is filled in by the current
-    predictor (:func:`fit_predictor`); a new predictor is cross-faded in over ``fade``
-    samples, so that a refit never puts a jump into the field.
+    steps at m = n - latency, whose kernels need eta[m - past .. m + future].  While some
+    of those have not arrived yet (future > latency), the current :class:`Predictor`
+    gives the samples ahead and replaces the last ones received by its band-limited
+    estimates of them (so that data and forecast join without a step); a new predictor is
+    cross-faded in over ``fade`` samples, so that a refit never puts a jump into the field.
 
     Parameters
     ----------
@@ -276,8 +370,8 @@ class ElevationWindow:
         self._buffer = np.zeros(2 * self.capacity)
         self._end = 0  # samples in the buffer; the newest at _end - 1
         self.count = 0  # samples received
-        self._old: np.ndarray | None = None
-        self._new: np.ndarray | None = None
+        self._old: Predictor | None = None
+        self._new: Predictor | None = None
         self._fading = 0  # samples into the cross-fade
 
     def push(self, eta: float) -> None:
@@ -301,34 +395,43 @@ class ElevationWindow:
         """Whether a predictor has been set."""
         return self._new is not None
 
-    def set_predictor(self, P: np.ndarray) -> None:
-        """Start the cross-fade to predictor P (horizon, taps) from the one in use."""
+    @property
+    def predictor(self) -> Predictor | None:
+        """The predictor in use now (old and new mixed during a cross-fade), or None."""
+        return None if self._new is None else self._blend()
+
+    def set_predictor(self, P: Predictor) -> None:
+        """Start the cross-fade to predictor P from the one in use."""
         if self._new is not None and self._fading < self.fade:
             self._old = self._blend()  # a fade in progress goes on from where it is
         else:
             self._old = self._new
-        self._new = np.asarray(P, float)
+        self._new = P
         self._fading = 0
 
-    def _blend(self) -> np.ndarray:
+    def _blend(self) -> Predictor:
         """Return the predictor in use now: old and new mixed by the cross-fade's progress."""
         new, old = self._new, self._old
         b = self._fading / self.fade
         if old is None or b >= 1.0:
             return new
-        q, p = max(new.shape[0], old.shape[0]), max(new.shape[1], old.shape[1])
-        out = np.zeros((q, p))
-        out[:new.shape[0], :new.shape[1]] += b * new
-        out[:old.shape[0], :old.shape[1]] += (1.0 - b) * old
-        return out
+        back = max(new.back, old.back)
+        ahead = max(new.horizon, old.horizon)
+        taps = max(new.matrix.shape[1], old.matrix.shape[1])
+        out, ridge = np.zeros((back + ahead, taps)), np.zeros(back + ahead)
+        for P, weight in ((new, b), (old, 1.0 - b)):
+            rows = slice(back - P.back, back - P.back + P.matrix.shape[0])  # by offset
+            out[rows, :P.matrix.shape[1]] += weight * P.matrix
+            ridge[rows] = np.maximum(ridge[rows], P.ridge)
+        return Predictor(out, back, ridge)
 
     def window(self, past: int, future: int) -> np.ndarray | None:
         """Return eta[m - past .. m + future] (m) for m = count - 1 - latency, or None.
 
         None before sample m - past has arrived, or while samples beyond the newest are
-        needed and no predictor has been set.  Those samples come from the predictor
-        (zero beyond its horizon, which a model built after the fit may exceed until
-        the next one).
+        needed and no predictor has been set.  Those samples, and the last ones received,
+        come from the predictor (zero beyond its horizon, which a model built after the
+        fit may exceed until the next one).
         """
         m_end = self._end - self.latency  # buffer index one past m
         if self.count - self.latency - past < 1 or m_end - past - 1 < 0:
@@ -343,9 +446,13 @@ class ElevationWindow:
         if missing > 0:
             out[past + 1 + known:] = 0.0
             P = self._blend()
-            s = _PREDICTOR_STRIDE
-            span = (P.shape[1] - 1) * s
-            taps = self._buffer[self._end - 1 - span:self._end][::-1][::s]
-            q = min(missing, P.shape[0])
-            out[past + 1 + known:past + 1 + known + q] = P[:q] @ taps
+            taps = P.matrix.shape[1]
+            recent = self._buffer[self._end - taps:self._end][::-1]
+            # Rows of P for offsets -(back - 1) .. horizon from the newest sample, which
+            # is at index past + known of the window.
+            newest = past + known
+            first = max(0, newest - (P.back - 1))
+            last = min(len(out), newest + P.horizon + 1)
+            rows = np.arange(first, last) - newest + P.back - 1
+            out[first:last] = P.matrix[rows] @ recent
         return out

@@ -684,12 +684,14 @@ class WaveLoadEstimator:
         self._take_predictor(warnings)
         received = self._n + 1
         first = not self._window.predicting  # the first fit at once: forcing waits for it
+        cfg, w = self.config, w_peak or self._w_longest
+        w_top = band(w, self._current or 0.0, cfg.gravity)[1]  # the kernels' taper end
         if horizon > 0 and (first or received % self._predict_every == 0) \
-                and received >= minimum_fit_samples(horizon):
+                and received >= minimum_fit_samples(horizon, cfg.time_step, w_top):
             if self._predictor_job is None:
                 self._predictor_job = self._predictor.submit(
                     fit_predictor, self._window.history(self._predict_history), horizon,
-                    self.config.time_step, PREDICTOR_SPREAD * (w_peak or self._w_longest))
+                    cfg.time_step, PREDICTOR_SPREAD * w, w_top)
                 self._predictor_ready_at = self._n + self._delay_steps
             elif not first:
                 warnings.append("elevation predictor fit still running: update skipped")

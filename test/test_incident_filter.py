@@ -1,16 +1,21 @@
 """Incident filter: kernel design against the exact transfer, the window and its predictor."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from cylinder_hydro import wave_signals as ws
 from cylinder_hydro.geometry import Hull
 from cylinder_hydro.incident_filter import (
+    PREDICTOR_SPREAD,
+    PREDICTOR_WINDOW,
     ElevationWindow,
+    Predictor,
     band,
     design_kernels,
     fit_predictor,
     kernel_span,
-    minimum_fit_samples,
     response,
     transfer,
 )
@@ -50,15 +55,65 @@ def test_band_stays_below_the_tau_limit_in_current():
     assert top <= 0.95 * G / (4 * U) and hi < top
 
 
+def _estimates(P, record):
+    """Return P's estimates, offsets -(back - 1) .. horizon, after the record's last sample."""
+    return P.matrix @ record[::-1][:P.matrix.shape[1]]
+
+
 def test_predictor_is_exact_for_a_regular_wave():
     horizon = 60
-    t = DT * np.arange(minimum_fit_samples(horizon) + 200)
+    t = DT * np.arange(round(PREDICTOR_WINDOW / DT) + horizon)
     eta = 0.1 * np.cos(2.5 * t + 0.3)
-    P = fit_predictor(eta[:-horizon], horizon, DT, 0.1)
-    taps = eta[:-horizon][::-1][: 2 * P.shape[1] : 2]
-    np.testing.assert_allclose(P @ taps, eta[-horizon:], atol=1e-6 * 0.1)
+    w_top = band(W_TUNE, 0.0, G)[1]
+    P = fit_predictor(eta[:-horizon], horizon, DT, 0.1, w_top)
+    assert P.horizon == horizon and P.back == P.matrix.shape[1]
+    # The last samples and 3 s ahead within 1 % of the amplitude (0.6 % measured: the
+    # ridge's floor, a noise of 1 % of the record's rms, costs that much).
+    np.testing.assert_allclose(_estimates(P, eta[:-horizon]), eta[-horizon - P.back:],
+                               atol=0.01 * 0.1)
     with pytest.raises(ValueError, match="too few"):
-        fit_predictor(eta[:50], horizon, DT, 0.1)
+        fit_predictor(eta[:50], horizon, DT, 0.1, w_top)
+
+
+def test_forecast_of_a_shifted_sea_is_bounded():
+    # Fitted on an 8-tone sea, applied to the same sea with every frequency shifted by
+    # 7 % (a current step of 0.25 m/s shifts them by 4-7 %): the forecast at every offset
+    # up to the horizon has at most 1.5 times the record's rms (1.04 and 1.42 measured),
+    # and up to 1 s ahead it is within 15 % of the record's rms (5 % and 11 %).
+    wp = 2 * np.pi / 2.5
+    comps = ws.jonswap(0.2, 2.5, 3.3, 8, 0.8 * wp, 1.5 * wp, seed=0)
+    t = DT * np.arange(1600)
+    horizon = kernel_span(wp, 0.0, 1.0, G, DT)
+    P = fit_predictor(ws.elevation(comps, t)[:800], horizon, DT, PREDICTOR_SPREAD * wp,
+                      band(wp, 0.0, G)[1])
+    for shift in (0.93, 1.07):
+        eta = ws.elevation([replace(c, w0=shift * c.w0) for c in comps], t)
+        ends = range(800, len(t) - horizon)
+        estimates = np.array([_estimates(P, eta[:n]) for n in ends])
+        truth = np.array([eta[n - P.back:n + horizon] for n in ends])
+        rms = np.sqrt(np.mean(estimates**2, axis=0)) / np.std(eta)
+        assert np.max(rms) <= 1.5, (shift, np.max(rms))
+        error = np.sqrt(np.mean((estimates - truth) ** 2, axis=0)) / np.std(eta)
+        assert np.max(error[:P.back + 20]) <= 0.15, (shift, np.max(error[:P.back + 20]))
+
+
+def test_band_limited_estimates_pass_little_above_the_band():
+    # A noisy irregular record: the predictor's estimates are filters of the stream.
+    # Above twice the kernels' band, where the record holds only its measurement noise,
+    # the estimates of the last samples, where data and forecast join, pass at most half
+    # of it (0.36 measured), where the data itself would pass it all; the forecasts,
+    # which the kernels weigh less the further ahead, up to 2.2 times (at most 2.5).
+    wp = 2 * np.pi / 2.24
+    comps = ws.jonswap(0.1, 2.24, 3.3, 200, 0.45 * wp, 1.75 * wp, seed=1)
+    eta = ws.elevation(comps, DT * np.arange(800))
+    eta += 0.001 * np.random.default_rng(0).standard_normal(len(eta))  # 1 % of Hs
+    top = band(W_TUNE, 0.0, G)[1]
+    P = fit_predictor(eta, 85, DT, PREDICTOR_SPREAD * wp, top)
+    w = np.linspace(2.0 * top, np.pi / DT, 400)
+    lags = DT * np.arange(P.matrix.shape[1])
+    gain = np.max(np.abs(P.matrix @ np.exp(-1j * np.outer(lags, w))), axis=1)
+    assert np.max(gain[:P.back]) <= 0.5, np.max(gain[:P.back])
+    assert np.max(gain[P.back:]) <= 2.5, np.max(gain[P.back:])
 
 
 def test_window_is_the_data_at_a_latency_beyond_the_future_span():
@@ -79,15 +134,18 @@ def test_new_predictor_is_cross_faded_in():
     for _ in range(300):
         window.push(1.0)
     assert window.window(past=5, future=5) is None  # future needed, no predictor yet
-    taps = 60
-    window.set_predictor(np.zeros((5, taps)))
+    taps, back = 60, 3  # rows for the last 3 samples and 5 ahead
+    window.set_predictor(Predictor(np.zeros((back + 5, taps)), back, np.zeros(back + 5)))
     for _ in range(20):
         window.push(1.0)
-    window.set_predictor(np.ones((5, taps)))  # predicts 60 from 60 taps of 1
-    futures = []
+    first = window.window(past=5, future=5)
+    np.testing.assert_array_equal(first[:3], 1.0)  # older than the predictor's rows: data
+    np.testing.assert_array_equal(first[3:], 0.0)  # the last 3 samples and ahead: estimates
+    window.set_predictor(Predictor(np.ones((back + 5, taps)), back, np.zeros(back + 5)))
+    estimates = []
     for _ in range(25):
         window.push(1.0)
-        futures.append(window.window(past=5, future=5)[6:])
-    futures = np.array(futures)
-    np.testing.assert_allclose(np.diff(futures, axis=0)[:19], 60.0 / 20, rtol=1e-12)
-    np.testing.assert_allclose(futures[-1], 60.0, rtol=1e-12)
+        estimates.append(window.window(past=5, future=5)[3:])
+    estimates = np.array(estimates)  # 60 from 60 taps of 1, faded in over 20 samples
+    np.testing.assert_allclose(np.diff(estimates, axis=0)[:19], 60.0 / 20, rtol=1e-12)
+    np.testing.assert_allclose(estimates[-1], 60.0, rtol=1e-12)

@@ -271,3 +271,87 @@ def test_irregular_sea_in_current_matches_offline_exciting_forces(latency, reque
     nrms, ratio = _errors(np.array([o.first_order for o in scored]), reference)
     assert np.all(nrms <= (0.10 if latency == 0.0 else 0.02)), nrms
     assert np.all(ratio <= 4.0), ratio
+
+
+def noisy_force_errors(gamma, latency, noise=0.01, seed=1, duration=90.0):
+    """(nrms, max / rms) of [Fx, Fz] at Tp = 2.24 s with white noise of ``noise`` Hs added."""
+    comps, eta = _sea(2.24, gamma, seed, duration)
+    rng = np.random.default_rng(100 + seed)
+    scored = _scored(_run(eta + noise * HS * rng.standard_normal(len(eta)), latency=latency))
+    assert len(scored) >= round(30.0 / DT)
+    t = np.array([o.time for o in scored])
+    force = np.array([o.first_order for o in scored])
+    reference = _superposition(comps, t, _transfer(np.array([c.w0 for c in comps])))
+    return _errors(force, reference)
+
+
+# The best causal linear estimate with this noise (../shared/irregular_limits.md, a 20 s
+# filter fitted on 10 minutes of record): [sway, heave] at latency 0 and at one Tp.
+NOISY_FLOOR = {(1.0, 0.0): (0.13, 0.15), (3.3, 0.0): (0.10, 0.12),
+               (1.0, 2.24): (0.011, 0.014), (3.3, 2.24): (0.008, 0.010)}
+#: The node's error over that floor, at most: 2.0-2.4 measured at latency 0 (the floor's
+#: filter sees 20 s of history fitted on 10 minutes, the node's 6 s on 40 s).
+NOISY_BOUND = 2.5
+
+
+@pytest.mark.parametrize("gamma, latency", [
+    (3.3, 0.0),
+    pytest.param(1.0, 0.0, marks=pytest.mark.slow),
+    pytest.param(3.3, 2.24, marks=pytest.mark.slow),
+    pytest.param(1.0, 2.24, marks=pytest.mark.slow),
+])
+def test_noisy_stream_force_is_near_the_causal_floor(gamma, latency):
+    # White measurement noise of 1 % of Hs on the elevation: the forecast cannot predict
+    # it, and what the kernels are given near the newest sample passes nothing above
+    # their band, so the force error stays within NOISY_BOUND of the floor.
+    nrms, peak = noisy_force_errors(gamma, latency)
+    assert np.all(nrms <= NOISY_BOUND * np.array(NOISY_FLOOR[gamma, latency])), nrms
+    assert np.all(peak <= 4.0), peak  # no spikes
+
+
+def _current_step_run(latency, duration):
+    """Return (times, force, linear answer) once ready, for the demo's sea and current step.
+
+    8 JONSWAP tones (Hs 0.2 m, Tp 2.5 s), the current stepping 0 -> 0.25 m/s at 16 s,
+    the demo's estimator settings; the linear answer is the demo's (offline forces).
+    """
+    from cylinder_hydro.demo import linear_answer
+    from cylinder_hydro.ros.wave_source import make_signal
+
+    comps, schedule = make_signal({
+        "kind": "jonswap", "amplitude": 0.1, "frequency": 3.0, "phase": 0.0,
+        "amplitude2": 0.06, "frequency2": 3.75, "phase2": 0.0, "hs": 0.2, "tp": 2.5,
+        "gamma": 3.3, "n_components": 8, "seed": 0, "current": 0.0,
+        "current_schedule": [0.0, 0.0, 16.0, 0.25], "current_interpolation": "step"})
+    t = DT * np.arange(round(duration / DT))
+    eta = ws.schedule_elevation(comps, t, schedule)
+    speed = np.asarray(schedule.speed(t), float)
+    config = EstimatorConfig(time_step=DT, max_components=6, identification_window=8.0,
+                             latency=latency)
+    outputs = []
+    with WaveLoadEstimator(config, block_on_build=True) as est:
+        for value, u in zip(eta, speed, strict=True):
+            outputs.append(est.step(float(value), float(u)))
+    ready = [o for o in outputs if o.diagnostics.ready]
+    index = np.round(np.array([o.time for o in ready]) / DT).astype(int)
+    linear, _ = linear_answer(comps, schedule, t)
+    return index * DT, np.array([o.first_order for o in ready]), linear[index]
+
+
+STEP_DURATION = 62.0  # s: the fit window (40 s) holds only the new sea from 56 s
+#: nrms of the force against the linear answer over the last 6 s, at most.
+STEP_RECOVERED = 0.10
+
+
+def test_forecast_after_a_change_of_sea_is_bounded_and_recovers():
+    # At latency 0 the forecast fitted on the sea before the current step is used after
+    # it, while every encounter frequency shifts by 4-7 %: bounded all the same, and
+    # back to the linear answer once the fit window holds the new sea.
+    t, force, linear = _current_step_run(0.0, STEP_DURATION)
+    amplitude = np.max(np.abs(linear), axis=0)
+    assert np.all(np.max(np.abs(force), axis=0) <= 1.5 * amplitude)
+    late = t >= STEP_DURATION - 6.0
+    assert np.sum(late) >= round(5.0 / DT)
+    e = force[late] - linear[late]
+    nrms = np.sqrt(np.mean(e**2, axis=0)) / np.std(linear[late], axis=0)
+    assert np.all(nrms <= STEP_RECOVERED), nrms
