@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -204,6 +205,15 @@ class Predictor:
         return self.matrix.shape[0] - self.back
 
 
+def _band_edges(dt: float, w_top: float) -> tuple[float, float, int]:
+    """Return the top and stop (rad/s) of :func:`_band_limit` and its half-length h."""
+    w_nyq = math.pi / dt
+    top = min(w_top, 0.45 * w_nyq)
+    stop = min(2.0 * top, 0.9 * w_nyq)
+    return top, stop, max(2, math.ceil(1.5 * 2.0 * math.pi / ((stop - top) * dt)))
+
+
+@lru_cache(maxsize=16)
 def _band_limit(dt: float, w_top: float) -> tuple[np.ndarray, float]:
     """Zero-phase FIR (2 h + 1 taps) passing [0, w_top] and stopping above 2 w_top; stop (rad/s).
 
@@ -211,11 +221,8 @@ def _band_limit(dt: float, w_top: float) -> tuple[np.ndarray, float]:
     Nyquist), designed by frequency sampling under a Hann window of a few transition
     periods.
     """
-    w_nyq = math.pi / dt
-    top = min(w_top, 0.45 * w_nyq)
-    stop = min(2.0 * top, 0.9 * w_nyq)
-    h = max(2, math.ceil(1.5 * 2.0 * math.pi / ((stop - top) * dt)))
-    w = np.linspace(0.0, w_nyq, 4096)
+    top, stop, h = _band_edges(dt, w_top)
+    w = np.linspace(0.0, math.pi / dt, 4096)
     lags = np.arange(-h, h + 1)
     b = np.trapezoid(taper(w, top, stop)[None, :] * np.cos(np.outer(lags * dt, w)), w, axis=1)
     b *= (dt / math.pi) * (0.5 + 0.5 * np.cos(math.pi * lags / (h + 1)))
@@ -239,7 +246,7 @@ def minimum_fit_samples(horizon: int, dt: float, w_top: float) -> int:
     (an early, rougher predictor), so that the model is forced a few seconds after the
     start.  ``dt`` (s) and ``w_top`` (rad/s) as for :func:`fit_predictor`.
     """
-    half = (len(_band_limit(dt, w_top)[0]) - 1) // 2
+    half = _band_edges(dt, w_top)[2]
     n = horizon + 2 * half + _PREDICTOR_MIN_TAPS
     while _taps(n, horizon, half) < _PREDICTOR_MIN_TAPS:
         n += 1
