@@ -31,7 +31,7 @@ A free body (``body="free"``) moves in sway and heave by eq. (12) of
 damping fitted (`solve_case`) for each model, and its motion is fed back through
 the body condition of a second copy of the model; the drift then includes the
 motion terms. The mean second-order force is the running mean of
-:meth:`cylinder_hydro.drift.SecondOrderForce.instantaneous`.
+:meth:`cylinder_hydro.second_order.SecondOrderForce.instantaneous`.
 
 Models. D1 depends on the current U, the step and the frequency the domain and
 the absorbing conditions are tuned to (the given ``wave_frequency`` or the
@@ -80,7 +80,6 @@ import numpy as np
 
 from .coefficients import Case, ramp, solve_case
 from .current_filter import CurrentFilter, check_filter
-from .drift import SecondOrderForce
 from .geometry import GridSpec, Hull
 from .incident_filter import (
     PREDICTOR_SPREAD,
@@ -95,6 +94,7 @@ from .incident_filter import (
 from .model import ModelSpec, TimeDomainModel, check_damping_zone
 from .model_pool import ModelPool
 from .motions import CrankNicolson, EquationsOfMotion
+from .second_order import SecondOrderForce
 from .wave_analysis import (
     RegularWaveEstimator,
     SpectralComponent,

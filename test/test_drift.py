@@ -14,7 +14,6 @@ from reference.frequency_domain import solve
 
 from cylinder_hydro.coefficients import Case
 from cylinder_hydro.drift import (
-    SecondOrderForce,
     WaveFieldFit,
     drift_case,
     drift_history,
@@ -23,6 +22,7 @@ from cylinder_hydro.drift import (
     fit_windows,
 )
 from cylinder_hydro.model import TimeDomainModel
+from cylinder_hydro.second_order import SecondOrderForce
 from cylinder_hydro.waves import outgoing_group_velocities, outgoing_wavenumbers
 
 RHO, G = 1025.0, 9.81

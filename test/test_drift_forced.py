@@ -18,7 +18,6 @@ import pytest
 from cylinder_hydro.coefficients import harmonic_fit, ramp
 from cylinder_hydro.drift import (
     DRIFT_GRID,
-    SecondOrderForce,
     drift_case,
     fit_wave_field,
     fit_windows,
@@ -26,6 +25,7 @@ from cylinder_hydro.drift import (
     window_action,
 )
 from cylinder_hydro.model import TimeDomainModel
+from cylinder_hydro.second_order import SecondOrderForce
 from cylinder_hydro.waves import outgoing_group_velocities, outgoing_wavenumbers
 
 HALF_RHO_G = 0.5 * 1025.0 * 9.81

@@ -13,9 +13,9 @@ import scipy.linalg as la
 
 from cylinder_hydro.coefficients import Case, ramp
 from cylinder_hydro.differences import fornberg_weights
-from cylinder_hydro.drift import SecondOrderForce
 from cylinder_hydro.mean_potential import MeanPotential
 from cylinder_hydro.model import TimeDomainModel
+from cylinder_hydro.second_order import SecondOrderForce
 from cylinder_hydro.waves import IncidentWave, PointPhasors, outgoing_wavenumbers
 
 
