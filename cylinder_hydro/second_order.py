@@ -180,9 +180,13 @@ class SecondOrderForce:
     its boundary data (one adjoint solve at construction), whose products of fields are
     formed each step: its instantaneous value is not a force, its time mean is.
 
+    :meth:`components` evaluates the terms one by one from their weights; the total
+    (:meth:`instantaneous`) is the same terms folded into one quadratic form
+    z^T A_k z in z = (fields, X), a sparse matrix applied once per step.
+
     The constructor sequences the builders, one per part: the layout (:class:`_Layout`),
     the waterline term, the quadratic-velocity quadrature, the steady term, the mean
-    potential's data, the set-up strip, and the field operators.
+    potential's data, the set-up strip, the field operators, and the total form.
 
     Parameters
     ----------
@@ -208,6 +212,8 @@ class SecondOrderForce:
         hull_w = self._build_mean_potential(model, lay)
         self._build_setup_strip(model, lay)
         self._build_field_operators(model, lay, hull_w)
+        self._build_total_form()
+        self._buffers()
         self._vectors = None  # the last PointPhasors vectors, and the fields' V of them
         self._field_vectors = None
 
@@ -402,6 +408,61 @@ class SecondOrderForce:
                      for j, k in enumerate(_INCIDENT_KEYS)}},
         )
 
+    def _build_total_form(self) -> None:
+        """Fold every term into one quadratic form: F_k = z^T A_k z, z = (fields y, X).
+
+        ``_form`` stacks A_0 and A_1, (2 n_z, n_z), from the same weights that
+        :meth:`components` applies term by term; each term is a sum of outer products
+        a b^T of linear functionals of z, given as (indices, weights).
+        """
+        ny = self._state_rows.shape[0]
+        nz, h2, f0 = ny + 2, 2 * self._n_hull, 2 * self._n_hull + 12
+        rows, cols, vals = [], [], []
+
+        def outer(k, a, b, c):
+            (ia, va), (ib, vb) = a, b
+            rows.append(k * nz + np.repeat(ia, len(ib)))
+            cols.append(np.tile(ib, len(ia)))
+            vals.append(c * np.outer(va, vb).ravel())
+
+        def unit(i):
+            return np.array([i]), np.array([1.0])
+
+        X0, X1 = ny, ny + 1
+        # zeta_r at waterline j: y[h2 + j] - wl_motion[j] . X.
+        zr = [(np.array([h2 + j, X0, X1]), np.concatenate([[1.0], -self._wl_motion[j]]))
+              for j in range(2)]
+        extrapolation = self._setup_extrapolation
+        for k in range(2):
+            rows.append(k * nz + np.arange(h2))  # quadratic: sum of weighted squares
+            cols.append(np.arange(h2))
+            vals.append(self._quadratic_weights[:, k])
+            rows.append(k * nz + f0 + self._fs_pairs[0])  # mean potential, free surface
+            cols.append(f0 + self._fs_pairs[1])
+            vals.append(self._fs_products[k])
+            for j in range(2):
+                outer(k, zr[j], zr[j], self._wl_weights[j, k])  # waterline
+                outer(k, unit(h2 + 2 + 2 * k + j), unit(ny + j), 1.0)  # motion
+                outer(k, unit(h2 + 6 + 2 * k + j), unit(ny + j), 1.0)  # mean potential, hull
+                for m in range(2):  # steady and the mean potential's X X part
+                    outer(k, unit(ny + j), unit(ny + m),
+                          self._steady[k, j, m] + self._psi_steady[k, j, m])
+                # Set-up strip: -(p_x^2 / 2 + p_z^2 / 2 + (zeta_r + X3) q + X1 r) w_jk.
+                px, pz, q = ((f0 + self._setup_rows[4 * f + 2 * j : 4 * f + 2 * j + 2],
+                              extrapolation[4 * f + 2 * j : 4 * f + 2 * j + 2])
+                             for f in range(3))
+                c = -self._setup_weights[j, k]
+                outer(k, px, px, 0.5 * c)
+                outer(k, pz, pz, 0.5 * c)
+                outer(k, (np.append(zr[j][0], X1), np.append(zr[j][1], 1.0)), q, c)
+                outer(k, unit(X0), unit(h2 + 10 + j), c)
+            if k == 1:
+                for j in range(2):
+                    outer(k, zr[j], zr[j], self._setup_turn[j])  # the hull's turn
+        self._form = canonical_csr(sp.coo_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(2 * nz, nz)))
+
     def bound_to(self, model: TimeDomainModel) -> SecondOrderForce:
         """Return this force on another model of the same operators (a copy of the model).
 
@@ -409,7 +470,13 @@ class SecondOrderForce:
         """
         out = copy.copy(self)
         out.model = model
+        out._buffers()
         return out
+
+    def _buffers(self) -> None:
+        """Allocate the scratch of :meth:`instantaneous`: z = (fields, X) and A z."""
+        self._z = np.empty(self._form.shape[1])
+        self._u = np.empty(self._form.shape[0])
 
     def incident_vectors(self, k: np.ndarray, w: np.ndarray) -> np.ndarray:
         """Phasor vectors (n_fields, len(k)) of the fields' incident part (PointPhasors).
@@ -421,24 +488,26 @@ class SecondOrderForce:
         return np.asarray(self._incident_rows @ self._phasors.vectors(k, w)["all"])
 
     def _fields(self, wave: IncidentWave | np.ndarray | None, t: float,
-                gain: float) -> np.ndarray:
-        """Return the linear fields (class docstring) of the total potential at time t (s).
+                gain: float, out: np.ndarray) -> np.ndarray:
+        """Write the linear fields (class docstring) of the total potential at t (s) to ``out``.
 
         ``wave`` is an incident wave, its fields' values already evaluated (an array of
         the fields' length, gain applied: the node's incident filter), or None.
+        Returns ``out``.
         """
-        y = np.zeros(self._state_rows.shape[0])
-        sparse_matvec_add(self._state_rows, self.model.stepper.state(), y)
         if isinstance(wave, np.ndarray):
-            y += wave
-        elif wave is not None:
+            np.copyto(out, wave)
+        else:
+            out[:] = 0.0
+        sparse_matvec_add(self._state_rows, self.model.stepper.state(), out)
+        if isinstance(wave, IncidentWave):
             vectors, constants = self._phasors.bind(wave)
             if vectors is not self._vectors:  # a new frequency set
                 self._field_vectors = self._incident_rows @ vectors["all"]
                 self._vectors = vectors
             c = PointPhasors.coefficients(constants, t)
-            y += PointPhasors.values(self._field_vectors, gain * c)
-        return y
+            out += PointPhasors.values(self._field_vectors, gain * c)
+        return out
 
     def free_surface_elevation(self) -> np.ndarray:
         """Linear elevation -(phi_t + W phi_x) / g (m) of the model's potential alone.
@@ -465,7 +534,7 @@ class SecondOrderForce:
         ``gain`` scales the incident wave (its ramp), as in the model's forcing.
         """
         X = np.asarray(X, float)
-        y = self._fields(wave, t, gain)
+        y = self._fields(wave, t, gain, np.empty(self._state_rows.shape[0]))
         h2 = 2 * self._n_hull
         grad = y[:h2]
         quadratic = (grad * grad) @ self._quadratic_weights
@@ -503,6 +572,11 @@ class SecondOrderForce:
         gain : float
             Factor on the incident wave (its ramp), 1 once ramped in.
         """
-        c = self.components(wave, t, X, X_dot, gain)
-        return ((((c["quadratic"] + c["motion"]) + c["steady"]) + c["waterline"]
-                 + c["mean_potential"]) + c["setup"])
+        z = self._z
+        ny = len(z) - 2
+        self._fields(wave, t, gain, z[:ny])
+        z[ny:] = X
+        u = self._u
+        u[:] = 0.0
+        sparse_matvec_add(self._form, z, u)
+        return u.reshape(2, -1) @ z
