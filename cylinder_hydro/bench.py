@@ -32,6 +32,7 @@ from .influence import influence_matrices
 from .model import TimeDomainModel
 from .sweep import run_all
 from .wave_signals import elevation, jonswap, regular
+from .waves import IncidentWave, intrinsic_frequency
 
 #: Panel scales of the step table: 113 to 786 panels at w0 sqrt(R/g) = 1, Fn = 0.07.
 SCALES = (0.35, 0.7, 1.0, 1.2, 1.5, 2.0, 2.8)
@@ -68,12 +69,11 @@ def rss_mb() -> float:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _wave_step(model: TimeDomainModel, case: Case):
-    """One node step: incident forcing, step, incident pressure, force (N/m)."""
-    wave = case.incident_wave(0.1)
+def _wave_step(model: TimeDomainModel, wave: IncidentWave):
+    """One bare BEM step: incident forcing, step, incident pressure, force (N/m)."""
     forcing = np.zeros(model.grid.size)
     clock = [0]
-    dt = case.dt
+    dt = model.spec.dt
 
     def one_step():
         t = clock[0] * dt
@@ -108,7 +108,8 @@ def step_figures(scale: float, repeats: int = 2000) -> dict:
     st = model.stepper
     r = np.random.default_rng(0).standard_normal(n)
     y = np.empty(n)
-    step, lu_step = _wave_step(model, case), _wave_step(lu_model, case)
+    wave = case.incident_wave(0.1)
+    step, lu_step = _wave_step(model, wave), _wave_step(lu_model, wave)
     for _ in range(50):  # warm caches
         step()
         lu_step()
@@ -152,7 +153,7 @@ def long_run(scale: float = 1.0, steps: int = LONG_RUN_STEPS) -> dict:
     """RSS (MB) before and after ``steps`` node steps at one resolution, and the step rate."""
     case = _case(scale)
     model = TimeDomainModel(case.model_spec())
-    step = _wave_step(model, case)
+    step = _wave_step(model, case.incident_wave(0.1))
     for _ in range(1000):
         step()
     before = rss_mb()
@@ -181,6 +182,8 @@ NODE_CASES = (
                                               "latency": 2.0}),
 )
 NODE_WARMUP, NODE_STEPS = 1500, 2000
+#: The bare BEM step's entry among the node cases (:func:`node_cases`).
+BEM_STEP = "bare BEM step (fixed regular's model)"
 _NODE_U = 0.2
 
 
@@ -215,7 +218,10 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
 
     All cases' estimators are warmed up, then timed in alternating blocks of
     ``steps / blocks`` samples, so that load from other jobs on the machine hits every
-    case alike and their ratios compare like with like.
+    case alike and their ratios compare like with like.  The bare BEM step
+    (:func:`_wave_step`) of the first case's model, on a copy of it, is timed in the
+    same blocks: the entry :data:`BEM_STEP`, and each case's ``bem_ratio`` is its
+    median over that one's.
     """
     from .loads import EstimatorConfig, WaveLoadEstimator
 
@@ -227,6 +233,14 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
         eta = _node_elevation(config, warmup + per * blocks)
         _node_run(est, eta[:warmup], np.full(warmup, _NODE_U))
         runs.append((name, config, est, eta, [], []))
+    spec = runs[0][2]._pool.active.model.spec
+    bare = TimeDomainModel(spec)
+    bare_step = _wave_step(bare, IncidentWave.regular(
+        0.1, intrinsic_frequency(spec.omega_e, spec.current, spec.g, spec.fs_condition),
+        spec.current, spec.g, spec.fs_condition))
+    for _ in range(warmup):
+        bare_step()
+    bare_times = []
     try:
         for b in range(blocks):
             for _, _, est, eta, times, outs in runs:
@@ -234,10 +248,17 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
                 t, o = _node_run(est, chunk, np.full(len(chunk), _NODE_U))
                 times.append(t)
                 outs.extend(o)
+            bare_times.append(_timeit(bare_step, per))
     finally:
         for run in runs:
             run[2].close()
-    out = {}
+    timed = np.concatenate(bare_times)
+    bem = float(np.median(timed))
+    out = {BEM_STEP: {"panels": bare.grid.size, "median_us": bem * 1e6,
+                      "p99_us": float(np.percentile(timed, 99)) * 1e6,
+                      "max_us": float(timed.max()) * 1e6,
+                      "realtime_factor": runs[0][1].time_step / bem, "bem_ratio": 1.0,
+                      "ready": True}}
     for name, config, est, _, times, outs in runs:
         timed = np.concatenate(times)
         med = float(np.median(timed))
@@ -245,7 +266,7 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
         out[name] = {"panels": active.model.grid.size if active is not None else 0,
                      "median_us": med * 1e6, "p99_us": float(np.percentile(timed, 99)) * 1e6,
                      "max_us": float(timed.max()) * 1e6,
-                     "realtime_factor": config.time_step / med,
+                     "realtime_factor": config.time_step / med, "bem_ratio": med / bem,
                      "ready": bool(outs[-1].diagnostics.ready)}
     return out
 
@@ -504,13 +525,13 @@ def main(args) -> int:
               f" {lr['rss_before_mb']:.1f} -> {lr['rss_after_mb']:.1f} MB"
               f" ({lr['growth_mb']:+.1f} MB), {lr['mean_us']:.1f} us per step")
     if "node" in res:
-        print(f"{'node case':32s} {'panels':>6} {'median us':>10} {'p99 us':>9}"
-              f" {'max us':>9} {'real-time factor':>17}")
+        print(f"{'node case':38s} {'panels':>6} {'median us':>10} {'p99 us':>9}"
+              f" {'max us':>9} {'real-time factor':>17} {'/ BEM step':>11}")
         for name, c in res["node"]["cases"].items():
-            print(f"{name:32s} {c['panels']:6d} {c['median_us']:10.1f} {c['p99_us']:9.1f}"
-                  f" {c['max_us']:9.1f} {c['realtime_factor']:17.0f}")
+            print(f"{name:38s} {c['panels']:6d} {c['median_us']:10.1f} {c['p99_us']:9.1f}"
+                  f" {c['max_us']:9.1f} {c['realtime_factor']:17.0f} {c['bem_ratio']:11.2f}")
         for name, c in res["node"]["callback"].items():
-            print(f"{name:32s} {'':6s} {c['median_us']:10.1f} {c['p99_us']:9.1f}"
+            print(f"{name:38s} {'':6s} {c['median_us']:10.1f} {c['p99_us']:9.1f}"
                   f" {c['max_us']:9.1f} {c['realtime_factor']:17.0f}"
                   f"  (estimator {c['estimator_median_us']:.1f}, messages"
                   f" {c['ros_median_us']:.1f})")
