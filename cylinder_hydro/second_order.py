@@ -173,7 +173,8 @@ class SecondOrderForce:
     waterline the elevation.  These fields are assembled once as two sparse operators,
     one on the state vector (:meth:`~cylinder_hydro.stepper.Stepper.state`), one on the
     incident-wave values at the hull, waterline and free-surface points, so that a step
-    is one sparse product on the state, one complex product for the wave and a few sums.
+    is one sparse product on the state, the wave's values (one complex product, or the
+    node's filter output), and one sparse product of the total form below.
     On a hull panel grad phi = phi_s t + phi_n n, phi_s by differences along the hull;
     the Hessian, symmetric and traceless, from H t = d(grad phi)/ds; phi_t by the
     scheme's backward difference.  The mean potential's term is a fixed linear form in
