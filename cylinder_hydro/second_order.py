@@ -164,6 +164,107 @@ def _waterline_velocity(model: TimeDomainModel) -> tuple[np.ndarray, np.ndarray]
     return 2.0 * W[0] - W[1], 2.0 * Q[0] - Q[1]
 
 
+def _state_primitives(model: TimeDomainModel, lay: _Layout) -> dict:
+    """Primitive first-order fields as sparse operators on the stepper's state vector.
+
+    The state is [phi(i), phi_n(i), phi(i-1), phi_n(i-1), ...] (2 L N columns,
+    :meth:`~cylinder_hydro.stepper.Stepper.state`); phi_t by the scheme's backward
+    difference, grad phi on the hull = phi_s t + phi_n n.  Keys as :func:`_fields_of` reads.
+    """
+    P, fs, wl, dx = model.pressure, lay.fs, lay.wl, lay.dx
+    n, levels = model.grid.size, model.operators.levels
+    dt1 = np.asarray(model.operators.dt1, float)
+    hull_cols = np.arange(n)[model.hull_rows]
+    size = 2 * levels * n
+
+    def level(m: int, which: int, cols) -> sp.csr_matrix:
+        return _select(len(cols), size, 2 * m * n + which * n + np.asarray(cols))
+
+    every = np.arange(n)
+    phi0, phin0 = level(0, 0, every), level(0, 1, every)
+    phi_t = sum(w * level(m, 0, every) for m, w in enumerate(dt1))
+    phin_t = sum(w * level(m, 1, every) for m, w in enumerate(dt1))
+    t, nrm = P.tangents, P.normals
+    diag = sp.diags
+    phi_s, ds_phi_t, phin = P.ds @ phi0, P.ds @ phi_t, phin0[hull_cols]
+    return {
+        "grad": [diag(t[:, i]) @ phi_s + diag(nrm[:, i]) @ phin for i in range(2)],
+        "grad_t": [diag(t[:, i]) @ ds_phi_t + diag(nrm[:, i]) @ phin_t[hull_cols]
+                   for i in range(2)],
+        "wl_t": phi_t[wl], "wl_x": dx[wl] @ phi0,
+        "fs_t": phi_t[fs], "fs_x": dx[fs] @ phi0, "fs_z": phin0[fs],
+        "fs_zt": phin_t[fs], "fs_xz": lay.dx_fs @ phin0[fs], "fs_xt": dx[fs] @ phi_t,
+    }
+
+
+def _incident_primitives(n_hull: int, lay: _Layout) -> dict:
+    """Return the same primitive fields as selections of the stacked incident values.
+
+    Values 't', 'x', 'z', 'xt', 'zt', 'xz' (:data:`_INCIDENT_KEYS`, stacked in that order)
+    at the hull points, the four waterline columns and the free-surface panels.
+    """
+    n_wl = len(lay.wl)
+    n_points = n_hull + n_wl + len(lay.fs)
+    width = len(_INCIDENT_KEYS) * n_points
+
+    def key(name: str, part: slice) -> sp.csr_matrix:
+        cols = _INCIDENT_KEYS.index(name) * n_points + np.arange(n_points)[part]
+        return _select(len(cols), width, cols)
+
+    h, w_part, f_part = (slice(0, n_hull), slice(n_hull, n_hull + n_wl),
+                         slice(n_hull + n_wl, None))
+    return {"grad": [key("x", h), key("z", h)], "grad_t": [key("xt", h), key("zt", h)],
+            "wl_t": key("t", w_part), "wl_x": key("x", w_part),
+            "fs_t": key("t", f_part), "fs_x": key("x", f_part), "fs_z": key("z", f_part),
+            "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part), "fs_xt": key("xt", f_part)}
+
+
+def _fields_of(f: dict, model: TimeDomainModel, lay: _Layout,
+               hull_w: np.ndarray) -> sp.csr_matrix:
+    """Combine primitive fields ``f`` into the force's linear fields, one stacked operator.
+
+    The fields: grad phi (2 n_hull rows), the linear waterline elevation
+    -(phi_t + W phi_x) / g (2), sum_p n ds . grad p1 with
+    grad p1 = -rho (grad phi_t + H_s grad phi + H_phi V) (4, [k, j] of F_k = sum_j X_j),
+    the mean potential's hull data weighted by ``hull_w`` (4, the same [k, j]), r at
+    the two waterlines (2), and on the free surface zeta, phi_x, phi_z, q (4 n_fs).
+    The Hessian of phi on the hull, symmetric and traceless, from H t = d(grad phi)/ds.
+    """
+    P, rho, g = model.pressure, model.spec.rho, model.spec.g
+    wl_w, at, wl_W, W_fs, H_fs = lay.wl_w, lay.at, lay.wl_W, lay.W_fs, lay.H_fs
+    weights = P.normals * P.lengths[:, None]
+    t, nrm, V, H = P.tangents, P.normals, P.velocity, P.hessian
+    diag = sp.diags
+    tt_nn = np.einsum("pi,pj->pij", t, t) - np.einsum("pi,pj->pij", nrm, nrm)
+    tn = np.einsum("pi,pj->pij", t, nrm)
+    tt_nn_v = np.einsum("pij,pj->pi", tt_nn, V)
+    tn_nt_v = np.einsum("pij,pj->pi", tn + tn.transpose(0, 2, 1), V)
+    d_ds = derivative_matrix(
+        np.concatenate([[0.0], np.cumsum(0.5 * (P.lengths[1:] + P.lengths[:-1]))]), 1)
+    gx, gz = f["grad"]
+    zeta = [-(sp.csr_matrix(w) @ (f["wl_t"][2 * j : 2 * j + 2]
+                                  + wl_W[j, 0] * f["wl_x"][2 * j : 2 * j + 2])) / g
+            for j, w in enumerate(wl_w)]
+    ht = [d_ds @ gx, d_ds @ gz]  # H t
+    a = diag(t[:, 0]) @ ht[0] + diag(t[:, 1]) @ ht[1]
+    b = diag(nrm[:, 0]) @ ht[0] + diag(nrm[:, 1]) @ ht[1]
+    grad_p1 = [-rho * (f["grad_t"][i] + diag(H[:, i, 0]) @ gx
+                       + diag(H[:, i, 1]) @ gz + diag(tt_nn_v[:, i]) @ a
+                       + diag(tn_nt_v[:, i]) @ b) for i in range(2)]
+    motion = [sp.csr_matrix(weights[:, k]) @ grad_p1[j] for k in range(2) for j in range(2)]
+    # On the free surface zeta, phi_x, phi_z and q = phi_zt + W phi_xz + Phi_zz phi_z,
+    # so that P2 = |grad phi|^2 / 2 + zeta q.
+    zeta_fs = -(f["fs_t"] + diag(W_fs) @ f["fs_x"]) / g
+    q = f["fs_zt"] + diag(W_fs) @ f["fs_xz"] + diag(H_fs[:, 1, 1]) @ f["fs_z"]
+    # The hull data psi_n = a (n . X) - b (t . X) weighted: [k, j] of F_k = sum_j X_j.
+    psi_hull = [sp.csr_matrix(hull_w[k] * nrm[:, j]) @ a - sp.csr_matrix(hull_w[k] * t[:, j]) @ b
+                for k in range(2) for j in range(2)]
+    r_fs = f["fs_xt"] + diag(H_fs[:, 0, 0]) @ f["fs_x"] + diag(H_fs[:, 0, 1]) @ f["fs_z"]
+    r_wl = [sp.csr_matrix(w) @ r_fs[at[2 * j : 2 * j + 2]] for j, w in enumerate(wl_w)]
+    return canonical_csr(sp.vstack([gx, gz, *zeta, *motion, *psi_hull, *r_wl, zeta_fs,
+                                    f["fs_x"], f["fs_z"], q]))
+
+
 class SecondOrderForce:
     """Instantaneous second-order force on the hull from the model's newest step.
 
@@ -310,96 +411,17 @@ class SecondOrderForce:
 
     def _build_field_operators(self, model: TimeDomainModel, lay: _Layout,
                                hull_w: np.ndarray) -> None:
-        """Build the linear fields as sparse operators on the state and the incident values.
+        """Build the linear fields (:func:`_fields_of`) on the state and the incident values.
 
-        The fields: grad phi (2 n_hull rows), the linear waterline elevation
-        -(phi_t + W phi_x) / g (2), sum_p n ds . grad p1 with
-        grad p1 = -rho (grad phi_t + H_s grad phi + H_phi V) (4, [k, j] of F_k = sum_j X_j),
-        the mean potential's hull data weighted by ``hull_w`` (4, the same [k, j]), r at
-        the two waterlines (2), and on the free surface zeta, phi_x, phi_z, q (4 n_fs).
+        The incident values are the derivatives 't', 'x', 'z', 'xt', 'zt', 'xz' (stacked in
+        that order) at the hull points, the four waterline columns and the free-surface
+        panels, one :class:`~cylinder_hydro.waves.PointPhasors` combination.
         """
-        grid, P = model.grid, model.pressure
-        n, levels, n_hull = grid.size, model.operators.levels, self._n_hull
-        fs, wl, wl_w, at, dx = lay.fs, lay.wl, lay.wl_w, lay.at, lay.dx
-        weights = P.normals * P.lengths[:, None]
-        V, H, W_fs, H_fs = P.velocity, P.hessian, lay.W_fs, lay.H_fs
-        wl_W = lay.wl_W
-        # Primitive first-order fields, as operators on the state vector
-        # [phi(i), phi_n(i), phi(i-1), phi_n(i-1), ...] (2 L N columns)...
-        dt1 = np.asarray(model.operators.dt1, float)
-        hull_cols = np.arange(n)[model.hull_rows]
-        size = 2 * levels * n
-
-        def level(m: int, which: int, cols) -> sp.csr_matrix:
-            return _select(len(cols), size, 2 * m * n + which * n + np.asarray(cols))
-
-        every = np.arange(n)
-        phi0, phin0 = level(0, 0, every), level(0, 1, every)
-        phi_t = sum(w * level(m, 0, every) for m, w in enumerate(dt1))
-        phin_t = sum(w * level(m, 1, every) for m, w in enumerate(dt1))
-        t, nrm = P.tangents, P.normals
-        diag = sp.diags
-        phi_s, ds_phi_t, phin = P.ds @ phi0, P.ds @ phi_t, phin0[hull_cols]
-        state = {
-            "grad": [diag(t[:, i]) @ phi_s + diag(nrm[:, i]) @ phin for i in range(2)],
-            "grad_t": [diag(t[:, i]) @ ds_phi_t + diag(nrm[:, i]) @ phin_t[hull_cols]
-                       for i in range(2)],
-            "wl_t": phi_t[wl], "wl_x": dx[wl] @ phi0,
-            "fs_t": phi_t[fs], "fs_x": dx[fs] @ phi0, "fs_z": phin0[fs],
-            "fs_zt": phin_t[fs], "fs_xz": lay.dx_fs @ phin0[fs], "fs_xt": dx[fs] @ phi_t,
-        }
-        # ... and on the incident values 't', 'x', 'z', 'xt', 'zt', 'xz' (stacked in that
-        # order) at the hull points, the four waterline columns and the free-surface panels.
-        n_points = n_hull + len(wl) + len(fs)
-        width = len(_INCIDENT_KEYS) * n_points
-
-        def key(name: str, part: slice) -> sp.csr_matrix:
-            cols = _INCIDENT_KEYS.index(name) * n_points + np.arange(n_points)[part]
-            return _select(len(cols), width, cols)
-
-        h, w_part, f_part = (slice(0, n_hull), slice(n_hull, n_hull + len(wl)),
-                             slice(n_hull + len(wl), None))
-        incident = {"grad": [key("x", h), key("z", h)], "grad_t": [key("xt", h), key("zt", h)],
-                    "wl_t": key("t", w_part), "wl_x": key("x", w_part),
-                    "fs_t": key("t", f_part), "fs_x": key("x", f_part), "fs_z": key("z", f_part),
-                    "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part),
-                    "fs_xt": key("xt", f_part)}
-
-        tt_nn = np.einsum("pi,pj->pij", t, t) - np.einsum("pi,pj->pij", nrm, nrm)
-        tn = np.einsum("pi,pj->pij", t, nrm)
-        tt_nn_v = np.einsum("pij,pj->pi", tt_nn, V)
-        tn_nt_v = np.einsum("pij,pj->pi", tn + tn.transpose(0, 2, 1), V)
-        d_ds = derivative_matrix(
-            np.concatenate([[0.0], np.cumsum(0.5 * (P.lengths[1:] + P.lengths[:-1]))]), 1)
-
-        def rows(f: dict) -> sp.csr_matrix:
-            gx, gz = f["grad"]
-            zeta = [-(sp.csr_matrix(w) @ (f["wl_t"][2 * j : 2 * j + 2]
-                                          + wl_W[j, 0] * f["wl_x"][2 * j : 2 * j + 2])) / self.g
-                    for j, w in enumerate(wl_w)]
-            ht = [d_ds @ gx, d_ds @ gz]  # H t
-            a = diag(t[:, 0]) @ ht[0] + diag(t[:, 1]) @ ht[1]
-            b = diag(nrm[:, 0]) @ ht[0] + diag(nrm[:, 1]) @ ht[1]
-            grad_p1 = [-self.rho * (f["grad_t"][i] + diag(H[:, i, 0]) @ gx
-                                    + diag(H[:, i, 1]) @ gz + diag(tt_nn_v[:, i]) @ a
-                                    + diag(tn_nt_v[:, i]) @ b) for i in range(2)]
-            motion = [sp.csr_matrix(weights[:, k]) @ grad_p1[j]
-                      for k in range(2) for j in range(2)]
-            # On the free surface zeta, phi_x, phi_z and q = phi_zt + W phi_xz + Phi_zz phi_z,
-            # so that P2 = |grad phi|^2 / 2 + zeta q.
-            zeta_fs = -(f["fs_t"] + diag(W_fs) @ f["fs_x"]) / self.g
-            q = f["fs_zt"] + diag(W_fs) @ f["fs_xz"] + diag(H_fs[:, 1, 1]) @ f["fs_z"]
-            # The hull data psi_n = a (n . X) - b (t . X) weighted: [k, j] of F_k = sum_j X_j.
-            psi_hull = [sp.csr_matrix(hull_w[k] * nrm[:, j]) @ a
-                        - sp.csr_matrix(hull_w[k] * t[:, j]) @ b
-                        for k in range(2) for j in range(2)]
-            r_fs = f["fs_xt"] + diag(H_fs[:, 0, 0]) @ f["fs_x"] + diag(H_fs[:, 0, 1]) @ f["fs_z"]
-            r_wl = [sp.csr_matrix(w) @ r_fs[at[2 * j : 2 * j + 2]] for j, w in enumerate(wl_w)]
-            return canonical_csr(sp.vstack([gx, gz, *zeta, *motion, *psi_hull, *r_wl, zeta_fs,
-                                            f["fs_x"], f["fs_z"], q]))
-
-        self._state_rows = rows(state)
-        self._incident_rows = rows(incident)
+        P, grid, fs, wl = model.pressure, model.grid, lay.fs, lay.wl
+        self._state_rows = _fields_of(_state_primitives(model, lay), model, lay, hull_w)
+        self._incident_rows = _fields_of(_incident_primitives(self._n_hull, lay), model, lay,
+                                         hull_w)
+        n_points = self._n_hull + len(wl) + len(fs)
         self._phasors = PointPhasors(
             np.tile(np.concatenate([P.points[:, 0], grid.midpoints[wl, 0],
                                     grid.midpoints[fs, 0]]), len(_INCIDENT_KEYS)),
