@@ -32,7 +32,7 @@ coupled implicitly in each step (:mod:`cylinder_hydro.body_motion`): no added ma
 or damping is fitted, so the motion is right at every frequency the model resolves,
 as an irregular sea needs; the drift then includes the motion terms. The mean
 second-order force is the running mean of
-:meth:`cylinder_hydro.drift.SecondOrderForce.instantaneous`.
+:meth:`cylinder_hydro.second_order.SecondOrderForce.instantaneous`.
 
 Models. D1 depends on the current U, the step and the frequency the domain and
 the absorbing conditions are tuned to (the given ``wave_frequency`` or the
@@ -82,7 +82,6 @@ import numpy as np
 from .body_motion import BodyMotion, DirectCoupling
 from .coefficients import ramp
 from .current_filter import CurrentFilter
-from .drift import SecondOrderForce
 from .geometry import GridSpec, Hull
 from .incident_filter import (
     PREDICTOR_SPREAD,
@@ -98,6 +97,7 @@ from .model import ModelSpec, TimeDomainModel, check_damping_zone
 from .model_pool import ModelPool
 from .parameters import ESTIMATOR
 from .physics import Physics
+from .second_order import SecondOrderForce
 from .wave_analysis import (
     RegularWaveEstimator,
     SpectralComponent,
