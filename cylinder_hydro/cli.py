@@ -18,8 +18,17 @@ import sys
 
 import numpy as np
 
-from .coefficients import MODES, Case, Coefficients, RunSettings, UnsettledRunError, solve_case
-from .frequency_domain import DAMPING_ZONE, solve_frequency_domain
+from .coefficients import (
+    DAMPING_ZONE,
+    MODES,
+    Case,
+    Coefficients,
+    RunSettings,
+    UnsettledRunError,
+    check_run_length,
+    solve_case,
+)
+from .frequency_domain import solve_frequency_domain
 from .geometry import GridSpec, Hull
 from .sweep import Failure, run_all
 from .waves import FS_CONDITIONS
@@ -145,12 +154,14 @@ def _failures(results: list) -> list[dict]:
 
 
 def _case(args, fn: float, omega: float, draft_ratio: float) -> Case:
+    zone = DAMPING_ZONE if args.damping_zone is None else args.damping_zone
     return Case.nondimensional(
         omega,
         fn,
         grid=GridSpec(fs_refinement=args.fs_refinement).scaled(args.panel_scale),
         run=RunSettings(steps_per_period=args.steps_per_period or RunSettings.steps_per_period,
                         periods=args.periods or RunSettings.periods),
+        damping_zone=zone,
         **_physics(args, draft_ratio),
     )
 
@@ -161,12 +172,22 @@ def _label(case: Case) -> str:
     return f"Fn={fn:+.3f} w0*sqrt(R/g)={w:.3f} D/R={case.hull.draft / r:.3f}"
 
 
-def _cases(args) -> list[Case]:
+def _cases(args, path: str) -> list[Case]:
     cases = [_case(args, fn, w, d) for d in args.draft_ratio for fn in args.fn
              for w in args.omega]
     for c in cases:
         c.model_spec()  # validates tau < 1/4 and the rest before any work starts
+        if path == "time":
+            check_run_length(c)
     return cases
+
+
+def _warn(records: list[dict]) -> None:
+    """Say each record's warnings (settings outside the validated range) on stderr."""
+    for rec in records:
+        for text in rec["warnings"]:
+            print(f"cylinder-hydro: warning: Fn={rec['fn']:+.3f} "
+                  f"w0*sqrt(R/g)={rec['omega0']:.3f}: {text}", file=sys.stderr)
 
 
 def _print_table(results: list[Coefficients]) -> None:
@@ -191,7 +212,7 @@ def _solution_path(args) -> str:
     w0 sqrt(R/g) = 0.4-1.5, and is the more accurate at the default resolution (it has no
     time-step error); "auto" takes it unless a time-domain option is given.
     """
-    timed = [name for name in ("scheme", "steps_per_period", "periods")
+    timed = [name for name in ("scheme", "steps_per_period", "periods", "damping_zone")
              if getattr(args, name) is not None]
     if args.path == "frequency" and timed:
         raise ValueError(f"--{timed[0].replace('_', '-')} applies to the time-domain path"
@@ -202,12 +223,13 @@ def _solution_path(args) -> str:
 
 
 def _coefficients(args) -> int:
-    cases = _cases(args)
     path = _solution_path(args)
+    cases = _cases(args, path)
     solve = solve_frequency_domain if path == "frequency" else solve_case
     results = _sweep(args, solve, cases, _label)
     failures = _failures(results)
     done = [r for r in results if not isinstance(r, Failure)]
+    _warn([r.record() for r in done])
     if args.netcdf and done:
         from .dataset import coefficients_dataset, write_netcdf
 
@@ -235,9 +257,11 @@ def _drift(args) -> int:
              for d in args.draft_ratio for fn in args.fn for w in args.omega]
     for c in cases:
         c.model_spec()  # validates the rest before any work starts, as _cases
+        check_run_length(c)
     results = _sweep(args, drift_item, [(c, free) for c in cases], lambda item: _label(item[0]))
     failures = _failures(results)
     records = [r for r in results if not isinstance(r, Failure)]
+    _warn(records)
     if args.json:
         c0 = cases[0]
         json.dump({"R": c0.hull.radius, "rho": c0.rho, "g": c0.g, "records": records,
@@ -325,9 +349,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="time-domain runs, or the harmonic solve of the same panels (damping"
                         f" zones of {DAMPING_ZONE} wavelengths, no time step, no run length);"
                         " auto (default): the harmonic solve unless --scheme,"
-                        " --steps-per-period or --periods is given")
+                        " --steps-per-period, --periods or --damping-zone is given")
     p.add_argument("--netcdf", default=None, metavar="FILE",
                    help="also write the table as NetCDF, in Capytaine's names (xarray)")
+    p.add_argument("--damping-zone", type=float, default=None, metavar="WAVELENGTHS",
+                   help=f"time-domain path: damping zones a side ({DAMPING_ZONE}; 0 = none,"
+                        " the paper's method, then --periods must end before the reflected"
+                        " waves return)")
     _add_physics(p)
     _add_resolution(p)
     p.set_defaults(run=_coefficients)

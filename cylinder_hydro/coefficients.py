@@ -6,6 +6,8 @@ pressure) is fitted on the last periods as F_i = -A_ij X_j'' - B_ij X_j'.
 Diffraction: the restrained body in the incident wave; the exciting force is
 the complex amplitude (exp(+i w t)) of the force per metre of wave amplitude,
 its phase relative to the incident elevation at x = 0.
+Runs have damping zones by default (:data:`DAMPING_ZONE`), and a run length that
+cannot settle is refused (:func:`check_run_length`).
 """
 
 from __future__ import annotations
@@ -16,9 +18,24 @@ import numpy as np
 
 from .geometry import GridSpec, Hull
 from .model import ModelSpec, TimeDomainModel
-from .waves import IncidentWave, encounter_frequency
+from .waves import (
+    IncidentWave,
+    encounter_frequency,
+    outgoing_group_velocities,
+    outgoing_wavenumbers,
+)
 
 MODES = ("sway", "heave")  # modes 1 (x) and 3 (z)
+
+#: Damping zones (wavelengths a side, of the 3 of the default domain) of the offline runs,
+#: as the node's and the harmonic solve's: what the absorbing conditions reflect is
+#: absorbed, so the results no longer depend on the run length once it has settled
+#: (docs/validation.md).  0 is the paper's method, fitted before the reflections return.
+DAMPING_ZONE = 2.5
+
+#: w0 sqrt(R/g) where the results are validated against the multipole reference at
+#: U = 0 (docs/validation.md); outside it a record carries a warning.
+VALIDATED_OMEGA = (0.4, 1.5)
 
 
 @dataclass(frozen=True)
@@ -131,8 +148,8 @@ class Case:
     upstream_absorbing : str
         "energy" or "paper", see :func:`cylinder_hydro.waves.absorbing_speeds`.
     damping_zone : float
-        Damping zones at both ends, in wavelengths (0 = none, the paper's method); see
-        :class:`cylinder_hydro.model.ModelSpec`.
+        Damping zones at both ends, in wavelengths (:data:`DAMPING_ZONE`; 0 = none, the
+        paper's method); see :class:`cylinder_hydro.model.ModelSpec`.
     """
 
     omega0: float
@@ -145,7 +162,7 @@ class Case:
     run: RunSettings = field(default_factory=RunSettings)
     scheme: str = "backward2"
     upstream_absorbing: str = "energy"
-    damping_zone: float = 0.0
+    damping_zone: float = DAMPING_ZONE
 
     @classmethod
     def nondimensional(cls, omega: float, fn: float, radius=1.0, g=9.81, **kw) -> Case:
@@ -191,6 +208,77 @@ class Case:
         )
 
 
+def _wave_speeds(case: Case):
+    """((wavelength (m), |group velocity| (m/s)) left, right) of the outgoing waves."""
+    w, U, g = case.omega_e, case.current, case.g
+    return [(2 * np.pi / k, abs(cg)) for k, cg in zip(
+        outgoing_wavenumbers(w, U, g), outgoing_group_velocities(w, U, g), strict=True)]
+
+
+def settling_periods(case: Case) -> float:
+    """Periods of encounter until the undamped free surface has settled.
+
+    The ramp, then the time the slower outgoing wave takes at its group velocity to
+    cross the undamped part of its side (``grid.domain_wavelengths - damping_zone``
+    wavelengths) into the damping zone: 3 periods with the default zones at U = 0, 4.5
+    at tau = 0.234 (Fn = 0.14, w0 sqrt(R/g) = 1.4), unbounded as tau -> 1/4, where the
+    upstream wave's group velocity vanishes.
+    """
+    undamped = case.grid.domain_wavelengths - case.damping_zone
+    crossing = max(undamped * length / cg for length, cg in _wave_speeds(case))
+    return case.run.ramp_periods + crossing * case.omega_e / (2 * np.pi)
+
+
+def return_periods(case: Case) -> float:
+    """Periods of encounter until the waves the ramp sends out first return to the hull.
+
+    For a run without damping zones: out to the truncation of one side at the group
+    velocity of that side's outgoing wave and back at the other side's, 12 periods at
+    U = 0 with the default domain of 3 wavelengths a side.
+    """
+    (l_left, c_left), (l_right, c_right) = _wave_speeds(case)
+    d = case.grid.domain_wavelengths
+    back = min(d * l_left * (1 / c_left + 1 / c_right), d * l_right * (1 / c_right + 1 / c_left))
+    return back * case.omega_e / (2 * np.pi)
+
+
+def check_run_length(case: Case) -> None:
+    """Raise ValueError unless the fit window of ``case`` sees a settled, unreflected run.
+
+    With damping zones the window must start once the undamped free surface has settled
+    (:func:`settling_periods`); without, it must end before the waves reflected at the
+    truncations return (:func:`return_periods`), the paper's method.
+    """
+    run = case.run
+    if case.damping_zone > 0:
+        need = settling_periods(case) + run.fit_periods
+        if run.periods < need - 1e-6:
+            raise ValueError(
+                f"{run.periods} periods cannot settle: the ramp and the crossing of the "
+                f"undamped free surface by the slower outgoing wave take "
+                f"{need - run.fit_periods:.1f} periods before the {run.fit_periods}-period "
+                f"fit window; run at least {int(np.ceil(need - 1e-6))} periods")
+    else:
+        back = return_periods(case)
+        if run.periods > back + 1e-6:
+            raise ValueError(
+                f"{run.periods} periods without damping zones: the waves reflected at the "
+                f"truncations return to the hull after {back:.1f} periods, inside the fit "
+                f"window; run at most {int(np.floor(back + 1e-6))} periods or use damping "
+                "zones")
+
+
+def validity_warnings(case: Case) -> list[str]:
+    """Return a warning for each setting of ``case`` outside the validated range, or []."""
+    r, g = case.hull.radius, case.g
+    w = case.omega0 * np.sqrt(r / g)
+    low, high = VALIDATED_OMEGA
+    if low <= round(w, 9) <= high:
+        return []
+    return [f"w0 sqrt(R/g) = {w:.3g} lies outside the validated range {low}-{high} "
+            "(docs/validation.md): the results are not checked against the reference there"]
+
+
 @dataclass(frozen=True)
 class Coefficients:
     """Result of one case, SI per metre of cylinder.
@@ -223,6 +311,7 @@ class Coefficients:
                 m: [float(v.real), float(v.imag)]
                 for m, v in zip(MODES, self.exciting, strict=True)
             },
+            "warnings": validity_warnings(c),
         }
 
 
@@ -271,7 +360,11 @@ def diffraction_run(model: TimeDomainModel, case: Case, wave: IncidentWave):
 
 
 def solve_case(case: Case, model: TimeDomainModel | None = None) -> Coefficients:
-    """Run both radiation problems and the diffraction problem; fit A, B and F_exc."""
+    """Run both radiation problems and the diffraction problem; fit A, B and F_exc.
+
+    Raises ValueError for a run length that cannot settle (:func:`check_run_length`).
+    """
+    check_run_length(case)
     model = model or TimeDomainModel(case.model_spec())
     w = case.omega_e
     A, B = np.zeros((2, 2)), np.zeros((2, 2))
@@ -293,6 +386,7 @@ def exciting_force(case: Case, model: TimeDomainModel | None = None) -> np.ndarr
     The diffraction run alone, fitted as in `solve_case`: F(t) = Re[F exp(i w t)] for the
     incident elevation cos(w t) at x = 0, w the encounter frequency.
     """
+    check_run_length(case)
     model = model or TimeDomainModel(case.model_spec())
     wave = case.incident_wave(1.0)
     with np.errstate(all="ignore"):

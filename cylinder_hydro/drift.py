@@ -46,7 +46,13 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import minimize_scalar
 
-from .coefficients import Case, RunSettings
+from .coefficients import (
+    Case,
+    RunSettings,
+    check_run_length,
+    settling_periods,
+    validity_warnings,
+)
 from .conditions import segment_derivative
 from .differences import derivative_matrix, fornberg_weights
 from .geometry import GridSpec
@@ -56,7 +62,6 @@ from .stepper import canonical_csr, sparse_matvec_add
 from .waves import (
     IncidentWave,
     PointPhasors,
-    outgoing_group_velocities,
     outgoing_wavenumbers,
 )
 
@@ -70,11 +75,13 @@ DRIFT_RUN = RunSettings(steps_per_period=150, periods=16, ramp_periods=4.0, fit_
 #: (240 near the waterline), 160 hull panels: the waterline term converges with the
 #: hull and near free-surface panels, |R|^2 + |T|^2 with the free-surface ones.
 DRIFT_GRID = GridSpec(n_hull=160, n_fs_upstream=300, domain_wavelengths=5.0, n_bottom=20)
-#: Damping zones over the outer 1.5 of the 5 wavelengths, beyond the fit windows (which
-#: end at 2.5): what the absorbing conditions reflect with current (it moved the near
-#: field by up to 10 % over 10 more periods at Fn = 0.14) is absorbed, and the upstream corner,
-#: which grows at tau = 0.196 without them, stays bounded (docs/drift.md, section 9).
-DRIFT_ZONE = 1.5
+#: Damping zones over the outer 2.5 of the 5 wavelengths, from where the fit windows end:
+#: what the absorbing conditions reflect with current (it moved the near field by up to
+#: 10 % over 10 more periods at Fn = 0.14) is absorbed, the upstream corner, which grows
+#: at tau = 0.196 without them, stays bounded, and what the zones themselves send back
+#: is too small to move the settled drift (over 1.5 wavelengths it came back after
+#: 15-28 periods and moved the near field by 0.67 % at U = 0; docs/drift.md, section 9).
+DRIFT_ZONE = 2.5
 
 #: Incident-wave derivatives the second-order force uses, in their stacked order.
 _INCIDENT_KEYS = ("t", "x", "z", "xt", "zt", "xz")
@@ -97,19 +104,13 @@ def drift_case(omega: float, fn: float, periods: int | None = None, **kw) -> Cas
 def drift_periods(case: Case) -> int:
     """Run length (periods of encounter) that lets the whole undamped free surface settle.
 
-    The ramp, then the time the slower outgoing wave takes at its group velocity from
-    the waterline to its damping zone, then the fit window: 14 periods at U = 0, 19 at
-    tau = 0.196 (Fn = 0.14, w0 sqrt(R/g) = 1.2), unbounded as tau -> 1/4, where the
-    upstream wave's group velocity vanishes.  The wave fronts the ramp sends out carry
-    the mean second-order potential's sinks; the fit waits until they are in the zones.
+    :func:`~cylinder_hydro.coefficients.settling_periods` in whole periods, then the fit
+    window: 12 periods at U = 0, 15 at tau = 0.196 (Fn = 0.14, w0 sqrt(R/g) = 1.2),
+    unbounded as tau -> 1/4.  The wave fronts the ramp sends out carry the mean
+    second-order potential's sinks; the fit waits until they are in the zones.
     """
-    w, U, g = case.omega_e, case.current, case.g
-    undamped = case.grid.domain_wavelengths - case.damping_zone
-    crossing = max(undamped * 2 * np.pi / k / abs(cg) for k, cg in zip(
-        outgoing_wavenumbers(w, U, g), outgoing_group_velocities(w, U, g), strict=True))
     # Rounded first so that U = 0's exact 2 periods per wavelength are not one more.
-    periods = round(case.run.ramp_periods + crossing * w / (2 * np.pi), 6)
-    return math.ceil(periods) + case.run.fit_periods
+    return math.ceil(round(settling_periods(case), 6)) + case.run.fit_periods
 
 
 def _hessian_gradient(flow, points: np.ndarray, h: float) -> np.ndarray:
@@ -812,7 +813,12 @@ class _RunRecord:
 
 
 def drift_record(case: Case, free: bool) -> dict:
-    """One JSON record of the ``drift`` command: forces per a^2 (N/m per m^2), RAO in m/m."""
+    """One JSON record of the ``drift`` command: forces per a^2 (N/m per m^2), RAO in m/m.
+
+    Raises ValueError for a run length that cannot settle
+    (:func:`~cylinder_hydro.coefficients.check_run_length`).
+    """
+    check_run_length(case)
     res = drift_run(case, free=free)
     r, g = case.hull.radius, case.g
     return {
@@ -828,6 +834,7 @@ def drift_record(case: Case, free: bool) -> dict:
             name: [float(v.real), float(v.imag)]
             for name, v in zip(("sway", "heave"), res.rao, strict=True)
         },
+        "warnings": validity_warnings(case),
     }
 
 

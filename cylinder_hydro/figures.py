@@ -8,6 +8,7 @@ Points where tau = U w / g reaches 1/4 lie outside the theory and are left out.
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
@@ -237,11 +238,14 @@ RUN_LENGTH_PERIODS = (26, 30)
 
 def _history(item: tuple[Case, bool]) -> list[tuple[int, float]]:
     """(period, near / momentum flux) of every fit window of one run, nan where unsettled."""
-    from .drift import drift_history
+    from .drift import DRIFT_ZONE, drift_history
 
     case, free = item
+    # The free body's A, B and F_exc from a settled run: a run this long without zones
+    # is refused, and the figure shows what the zones change in the drift run alone.
+    coefficients = solve_case(replace(case, damping_zone=DRIFT_ZONE)) if free else None
     return [(p, np.nan if r is None else r.mean_force[0] / r.far_field)
-            for p, r in drift_history(case, free=free)]
+            for p, r in drift_history(case, free=free, coefficients=coefficients)]
 
 
 def run_length_figure(out: str | Path, workers: int = 0, scheduler: str | None = None) -> Path:

@@ -25,8 +25,9 @@ def test_coefficients_json_layout_and_values():
     assert (out["R"], out["rho"], out["g"], out["path"]) == (2.0, 1000.0, 9.8, "time")
     assert [r["fn"] for r in out["records"]] == pytest.approx([0.0, 0.07])
     for rec in out["records"]:
-        assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force", "path"}
-        assert rec["path"] == "time"
+        assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force", "path",
+                            "warnings"}
+        assert rec["path"] == "time" and rec["warnings"] == []
         assert rec["omega0"] == pytest.approx(0.8)
         assert np.shape(rec["A"]) == (2, 2) and np.shape(rec["B"]) == (2, 2)
         assert set(rec["exciting_force"]) == {"sway", "heave"}
@@ -71,8 +72,9 @@ def test_coefficients_frequency_path():
     out = json.loads(proc.stdout)
     assert out["path"] == "frequency"
     (rec,) = out["records"]
-    assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force", "path"}
-    assert rec["path"] == "frequency"
+    assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force", "path",
+                        "warnings"}
+    assert rec["path"] == "frequency" and rec["warnings"] == []
     ref = solve_frequency_domain(Case.nondimensional(1.0, 0.07))
     assert np.array(rec["A"]) == pytest.approx(ref.added_mass, rel=1e-9)
     assert np.array(rec["B"]) == pytest.approx(ref.damping, rel=1e-9)
@@ -87,7 +89,8 @@ def test_drift_json_layout_and_values():
     assert (out["R"], out["rho"], out["g"]) == (2.0, 1000.0, 9.8)
     (rec,) = out["records"]
     assert set(rec) == {"fn", "omega0", "omega_e", "body", "mean_force",
-                        "mean_force_far_field", "reflection", "transmission", "rao"}
+                        "mean_force_far_field", "reflection", "transmission", "rao",
+                        "warnings"}
     assert rec["body"] == "fixed" and rec["rao"] == {"sway": [0.0, 0.0], "heave": [0.0, 0.0]}
     # SI, per a^2: the same case in-process (drift settings, run length of the case)
     from cylinder_hydro.drift import drift_case, drift_run

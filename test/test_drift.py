@@ -212,12 +212,12 @@ def test_drift_run_waits_until_the_slowest_wave_is_in_the_damping_zone(fn, omega
     assert min(reach) >= 1.0 - 1e-9
     assert min(reach) * (start - 2 * np.pi / w) / start < 1.0
     if fn == 0.0:
-        assert run.periods == 14  # 4 ramp + 3.5 wavelengths at 2 periods each + 3 fit
+        assert run.periods == 12  # 4 ramp + 2.5 wavelengths at 2 periods each + 3 fit
 
 
 def test_drift_history_ends_with_the_drift_run():
     history = _history_of(1.2, 0.0)
-    assert [p for p, _ in history] == list(range(7, 15))  # ramp 4 + fit 3 .. 14
+    assert [p for p, _ in history] == list(range(7, 13))  # ramp 4 + fit 3 .. 12
     last = history[-1][1]
     assert np.array_equal(last.mean_force, _drift(1.2, 0.0, False).mean_force)
     assert last.far_field == _drift(1.2, 0.0, False).far_field
@@ -234,7 +234,7 @@ def test_damping_zones_keep_tau_0_196_bounded_and_the_comparison_steady():
     # Without zones the upstream corner grows at tau = 0.196 (Fn = 0.14, w0 = 1.2) and the
     # windows after period 13 are refused as unsettled (the mean potential's data take G
     # at the outermost panels by one-sided differences, which carry the growth into the
-    # force record); with them every window from the drift_periods length (19) to 30
+    # force record); with them every window from the drift_periods length (15) to 30
     # periods is within 5 % (docs/drift.md, 9).
     without = dict(_history_of(1.2, 0.14, 26, 0.0))
     assert without[26] is None and without[13] is not None

@@ -12,7 +12,14 @@ import pytest
 from reference.frequency_domain import relative_errors as reference_errors
 from reference.frequency_domain import solve
 
-from cylinder_hydro.coefficients import Case, RunSettings, solve_case
+from cylinder_hydro.coefficients import (
+    Case,
+    RunSettings,
+    _fit_window,
+    radiation_run,
+    settled_fit,
+    solve_case,
+)
 from cylinder_hydro.frequency_domain import (
     DAMPING_ZONE,
     FrequencyDomainModel,
@@ -20,6 +27,7 @@ from cylinder_hydro.frequency_domain import (
     solve_frequency_domain,
 )
 from cylinder_hydro.geometry import GridSpec
+from cylinder_hydro.model import TimeDomainModel
 from cylinder_hydro.waves import intrinsic_frequency, tau
 
 #: The paper's Froude numbers.
@@ -130,17 +138,24 @@ def test_without_zones_it_is_what_a_long_run_settles_to():
     """Without zones the truncations' reflections stand in the harmonic solution.
 
     A time-domain run without zones is fitted before they return (10 periods); a long
-    one settles to the zone-less harmonic solution. Hence DAMPING_ZONE by default.
+    one settles to the zone-less harmonic solution, and solve_case refuses it. Hence
+    DAMPING_ZONE by default.
     """
     omega = 0.6
-    plain = Case.nondimensional(omega, 0.0, run=RunSettings(steps_per_period=100, periods=40))
+    plain = Case.nondimensional(omega, 0.0, damping_zone=0.0,
+                                run=RunSettings(steps_per_period=100, periods=40))
     fd = FrequencyDomainModel(plain)
     q = np.column_stack([fd.radiation_data(), fd.diffraction_data()])
     phi, phin = fd.solve(q)
     a33 = fd.hull_force(phi[:, 1], phin[:, 1])[1].real / plain.omega_e**2
     ref = solve(omega).added_mass_heave
     assert abs(a33 / ref - 1) > 0.05  # the standing waves
-    long_run = solve_case(plain).added_mass[1, 1]
+    with pytest.raises(ValueError, match="reflected"):
+        solve_case(plain)
+    t, _, F = radiation_run(TimeDomainModel(plain.model_spec()), plain, 1)
+    win = _fit_window(plain, len(t))
+    _, Fh = settled_fit(t[win], F[win, 1], plain.omega_e, "forced heave")
+    long_run = (Fh / (-1j)).real / plain.omega_e**2  # as solve_case fits A33
     assert long_run == pytest.approx(a33, rel=0.01)
     default = solve_frequency_domain(Case.nondimensional(omega, 0.0))
     assert default.case.damping_zone == DAMPING_ZONE
