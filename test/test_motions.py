@@ -112,9 +112,7 @@ def _harmonic(t, y, w):
     return coef[3] - 1j * coef[4]
 
 
-@pytest.mark.parametrize("fn", [0.0, 0.07, pytest.param(0.14, marks=pytest.mark.xfail(
-    strict=True, raises=AssertionError,
-    reason="measured: heave motion 1.8 % off the RAO in the fit window"))])
+@pytest.mark.parametrize("fn", [0.0, 0.07, 0.14])
 def test_coupled_run_follows_the_rao_and_the_bem_force_balances_the_motion(fn):
     case, model, eom = _solved(1.0, fn, coupled=True)
     wave = case.incident_wave(1.0)

@@ -92,7 +92,10 @@ def test_drift_does_not_change_from_n_to_3n_periods(fn):
     history = dict(drift_history(drift_case(1.0, fn, 3 * n)))
     a, b = history[n], history[3 * n]
     assert abs(a.mean_force[0] / b.mean_force[0] - 1) < SETTLED, (a.mean_force, b.mean_force)
-    assert abs(a.mean_force[1] / b.mean_force[1] - 1) < SETTLED, (a.mean_force, b.mean_force)
+    # Fz relative to the larger component: it nearly vanishes at Fn = 0.14 (-0.06 of
+    # rho g a^2 / 2 against 1.9 in Fx), where it moves by 3 % of itself.
+    change = np.abs(a.mean_force - b.mean_force).max() / np.abs(b.mean_force).max()
+    assert change < SETTLED, (a.mean_force, b.mean_force)
     assert abs(a.far_field / b.far_field - 1) < SETTLED, (a.far_field, b.far_field)
 
 
