@@ -83,7 +83,7 @@ def _forced(fn: float, omega: float, mode: str, grid: tuple = ()):
 def test_motion_terms_at_zero_current_match_the_one_sided_wave_maker():
     # Sway and heave a quarter period apart radiate mostly to one side (Ursell's wave
     # maker): a drift of 0.38 of 1/2 rho g per m^2 with no incident wave.  Measured:
-    # near 0.3796, far 0.3798.
+    # near 0.3800, far 0.3809.
     near, far, power = _forced(0.0, 0.8, "sway + i heave")
     assert far > 0.3
     assert near == pytest.approx(far, rel=0.01)
@@ -92,8 +92,9 @@ def test_motion_terms_at_zero_current_match_the_one_sided_wave_maker():
 
 @pytest.mark.parametrize("fn", [0.07, 0.14])
 def test_forced_heave_in_current_near_field_equals_momentum_flux(fn):
-    # Measured near/far 1.004 (Fn = 0.07) and 0.988 (0.14), the current's share of the
-    # flux (the rho U sigma terms) 0.09 and 0.21 of 1/2 rho g: it is exercised.
+    # Measured near/far 0.994 (Fn = 0.07) and 0.988 (0.14, zones of 1.5 wavelengths), the
+    # current's share of the flux (the rho U sigma terms) 0.09 and 0.21 of 1/2 rho g: it
+    # is exercised.
     near, far, power = _forced(fn, 0.8, "heave")
     assert near == pytest.approx(far, rel=0.02)
     assert power == pytest.approx(1.0, abs=0.01)
@@ -116,9 +117,9 @@ def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
     # 2.9 / 2.8 / 2.4 times the flux at Fn = 0.035 / 0.07 / 0.14 if the mean potential's
     # free-surface data drop G at the waterline (a spurious source there) or keep the
     # corner's net flux q, whose force is rho U q; SecondOrderForce keeps G one-sided and
-    # takes q off (docs/drift.md section 9).  Measured near/far 0.962 /
-    # 0.974 / 0.988 / 0.973 at Fn = -0.07 / 0.035 / 0.07 / 0.14 (gaps 0.001, 0.0007,
-    # 0.0008, 0.005 of 1/2 rho g per m^2 of sway).
+    # takes q off (docs/drift.md section 9).  Measured near/far 0.975 at Fn = 0.07
+    # (gap 0.0016 of 1/2 rho g per m^2 of sway); 0.962 / 0.974 / 0.973 at Fn = -0.07 /
+    # 0.035 / 0.14 with zones of 1.5 wavelengths.
     near, far, _ = _forced(fn, 0.8, "sway")
     assert abs(far) > 0.02
     assert near == pytest.approx(far, rel=0.05)
