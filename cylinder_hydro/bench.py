@@ -24,9 +24,9 @@ import scipy.linalg as la
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from . import bench_sweep
-from .coefficients import Case, solve_case
+from .coefficients import DAMPING_ZONE, Case, solve_case
 from .figures import paper_cases
-from .frequency_domain import DAMPING_ZONE, FrequencyDomainModel, solve_frequency_domain
+from .frequency_domain import FrequencyDomainModel, solve_frequency_domain
 from .geometry import GridSpec
 from .influence import influence_matrices
 from .model import TimeDomainModel

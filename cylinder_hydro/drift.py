@@ -33,15 +33,18 @@ from .coefficients import (
     Case,
     RunSettings,
     UnsettledRunError,
+    check_run_length,
     harmonic_fit,
     settled_fit,
+    settling_periods,
     solve_case,
+    validity_warnings,
 )
 from .geometry import GridSpec
 from .model import TimeDomainModel
 from .motions import EquationsOfMotion, coupled_run
 from .second_order import SecondOrderForce
-from .waves import IncidentWave, outgoing_group_velocities, outgoing_wavenumbers
+from .waves import IncidentWave, outgoing_wavenumbers
 
 #: Run settings for drift but its length, which :func:`drift_periods` sets per case: a
 #: 4-period ramp (small motion transients), the fit on the last 3 periods; 150 steps per
@@ -53,11 +56,13 @@ DRIFT_RUN = RunSettings(steps_per_period=150, periods=16, ramp_periods=4.0, fit_
 #: (240 near the waterline), 160 hull panels: the waterline term converges with the
 #: hull and near free-surface panels, |R|^2 + |T|^2 with the free-surface ones.
 DRIFT_GRID = GridSpec(n_hull=160, n_fs_upstream=300, domain_wavelengths=5.0, n_bottom=20)
-#: Damping zones over the outer 1.5 of the 5 wavelengths, beyond the fit windows (which
-#: end at 2.5): what the absorbing conditions reflect with current (it moved the near
-#: field by up to 10 % over 10 more periods at Fn = 0.14) is absorbed, and the upstream corner,
-#: which grows at tau = 0.196 without them, stays bounded (docs/drift.md, section 9).
-DRIFT_ZONE = 1.5
+#: Damping zones over the outer 2.5 of the 5 wavelengths, from where the fit windows end:
+#: what the absorbing conditions reflect with current (it moved the near field by up to
+#: 10 % over 10 more periods at Fn = 0.14) is absorbed, the upstream corner, which grows
+#: at tau = 0.196 without them, stays bounded, and what the zones themselves send back
+#: is too small to move the settled drift (over 1.5 wavelengths it came back after
+#: 15-28 periods and moved the near field by 0.67 % at U = 0; docs/drift.md, section 9).
+DRIFT_ZONE = 2.5
 
 
 def drift_case(omega: float, fn: float, periods: int | None = None, **kw) -> Case:
@@ -77,19 +82,13 @@ def drift_case(omega: float, fn: float, periods: int | None = None, **kw) -> Cas
 def drift_periods(case: Case) -> int:
     """Run length (periods of encounter) that lets the whole undamped free surface settle.
 
-    The ramp, then the time the slower outgoing wave takes at its group velocity from
-    the waterline to its damping zone, then the fit window: 14 periods at U = 0, 19 at
-    tau = 0.196 (Fn = 0.14, w0 sqrt(R/g) = 1.2), unbounded as tau -> 1/4, where the
-    upstream wave's group velocity vanishes.  The wave fronts the ramp sends out carry
-    the mean second-order potential's sinks; the fit waits until they are in the zones.
+    :func:`~cylinder_hydro.coefficients.settling_periods` in whole periods, then the fit
+    window: 12 periods at U = 0, 15 at tau = 0.196 (Fn = 0.14, w0 sqrt(R/g) = 1.2),
+    unbounded as tau -> 1/4.  The wave fronts the ramp sends out carry the mean
+    second-order potential's sinks; the fit waits until they are in the zones.
     """
-    w, U, g = case.omega_e, case.current, case.g
-    undamped = case.grid.domain_wavelengths - case.damping_zone
-    crossing = max(undamped * 2 * np.pi / k / abs(cg) for k, cg in zip(
-        outgoing_wavenumbers(w, U, g), outgoing_group_velocities(w, U, g), strict=True))
     # Rounded first so that U = 0's exact 2 periods per wavelength are not one more.
-    periods = round(case.run.ramp_periods + crossing * w / (2 * np.pi), 6)
-    return math.ceil(periods) + case.run.fit_periods
+    return math.ceil(round(settling_periods(case), 6)) + case.run.fit_periods
 
 
 # -- far field ----------------------------------------------------------------------------
@@ -438,7 +437,12 @@ class _RunRecord:
 
 
 def drift_record(case: Case, free: bool) -> dict:
-    """One JSON record of the ``drift`` command: forces per a^2 (N/m per m^2), RAO in m/m."""
+    """One JSON record of the ``drift`` command: forces per a^2 (N/m per m^2), RAO in m/m.
+
+    Raises ValueError for a run length that cannot settle
+    (:func:`~cylinder_hydro.coefficients.check_run_length`).
+    """
+    check_run_length(case)
     res = drift_run(case, free=free)
     r, g = case.hull.radius, case.g
     return {
@@ -454,6 +458,7 @@ def drift_record(case: Case, free: bool) -> dict:
             name: [float(v.real), float(v.imag)]
             for name, v in zip(("sway", "heave"), res.rao, strict=True)
         },
+        "warnings": validity_warnings(case),
     }
 
 

@@ -34,7 +34,7 @@ import numpy as np
 import scipy.linalg as la
 import scipy.sparse as sp
 
-from .coefficients import Case, Coefficients
+from .coefficients import DAMPING_ZONE, Case, Coefficients
 from .conditions import FreeSurfaceCoefficients, beach_damping, segment_derivative
 from .forces import HullPressure
 from .geometry import GridSpec, build_grid
@@ -48,12 +48,6 @@ from .waves import (
     outgoing_wavenumbers,
     wavenumber,
 )
-
-#: Damping zones (wavelengths a side) of the harmonic solve of a case that has none, the
-#: node's.  The harmonic solution is the settled state: without zones the waves the
-#: absorbing conditions reflect stand between the body and the truncations, whereas a
-#: time-domain run without zones is fitted before they return (docs/validation.md).
-DAMPING_ZONE = 2.5
 
 #: The panels of the offline harmonic solves (``coefficients``): the time-domain model's
 #: counts, with waterline panels at most 3 hull panels long (long waves otherwise get
@@ -210,7 +204,9 @@ def solve_frequency_domain(case: Case) -> Coefficients:
     index 0 sway, 1 heave, from F_i = -A_ij X_j'' - B_ij X_j' (the steady restoring
     term excluded); exciting force (N/m per m of wave amplitude), exp(+i w t), phase
     relative to the incident elevation at x = 0.  A case without damping zones is
-    solved with :data:`DAMPING_ZONE`, and the result's ``case`` says so.
+    solved with :data:`~cylinder_hydro.coefficients.DAMPING_ZONE`, and the result's
+    ``case`` says so: the harmonic solution is the settled state, and without zones the
+    waves the absorbing conditions reflect stand between the body and the truncations.
     """
     if case.damping_zone == 0:
         case = replace(case, damping_zone=DAMPING_ZONE)
