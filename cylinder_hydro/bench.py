@@ -250,68 +250,122 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
     return out
 
 
-def node_switch(body: str = "fixed", before: int = 600, after: int = 1200) -> dict:
+def _estimator(config, worker: str):
+    """Return a `WaveLoadEstimator` building its models in ``worker``, "process" or "thread".
+
+    "thread" is the alternative the estimator does not use, a build thread of the
+    stepping process, measured beside the worker process.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .loads import WaveLoadEstimator
+
+    est = WaveLoadEstimator(config)
+    if worker == "thread":
+        thread = ThreadPoolExecutor(1)
+        est._pool._worker = lambda: thread
+    elif worker != "process":
+        raise ValueError(f"worker must be 'process' or 'thread', got {worker!r}")
+    return est
+
+
+def node_switch(body: str = "fixed", before: int = 600, after: int = 1200,
+                worker: str = "process") -> dict:
     """Switch the current U 0 -> 0.2 m/s mid-run, with the default ``build_delay``.
 
     The worker's build time (wall, while the estimator steps) is compared with the
     budget round(build_delay / time_step) time_step that a real-time stream gives it;
     the step latencies are taken from the sample of the change until the new model
     alone is stepped (build, warm-up, blend). No step stalls by more than one sample
-    when build_s <= budget_s and max_step_us <= time_step.
+    when build_s <= budget_s and max_step_us <= time_step. ``worker`` as `_estimator`.
     """
-    from .loads import EstimatorConfig, WaveLoadEstimator
+    from .loads import EstimatorConfig
 
     config = EstimatorConfig(body=body)
     n = before + after
     currents = np.where(np.arange(n) < before, 0.0, _NODE_U)
     eta = _node_elevation(config, n, 0.0)  # the sea does not change, the current does
-    builds = []
-    with WaveLoadEstimator(config) as est:
-        build = est._pool._build
-
-        def timed_build(key):
-            t0 = time.perf_counter()
-            try:
-                return build(key)
-            finally:
-                builds.append((key, time.perf_counter() - t0))
-
-        est._pool._build = timed_build
+    with _estimator(config, worker) as est:
         times, outs = _node_run(est, eta, currents)
+        new = [f.result().seconds for k, f in est._pool._models.items() if k[0] == _NODE_U]
     span = [i for i in range(before, n)
             if outs[i].diagnostics.switching or outs[i].diagnostics.model_current != _NODE_U]
     end = (span[-1] + 2) if span else before + 1
     window = times[before:end]
-    new = [b for k, b in builds if k[0] == _NODE_U]
     budget = round(config.build_delay / config.time_step) * config.time_step
     done = outs[-1].diagnostics.model_current == _NODE_U and not outs[-1].diagnostics.switching
-    return {"body": body, "build_s": max(new) if new else float("nan"), "budget_s": budget,
+    return {"body": body, "worker": worker,
+            "build_s": max(new) if new else float("nan"), "budget_s": budget,
             "switch_steps": int(end - before), "switched": bool(done),
             "max_step_us": float(window.max()) * 1e6,
             "median_step_us": float(np.median(window)) * 1e6,
             "time_step_us": config.time_step * 1e6}
 
 
-def node_noisy_current(body: str = "fixed", steps: int = 2000, noise: float = 0.1) -> dict:
+def node_noisy_current(body: str = "fixed", steps: int = 2000, noise: float = 0.1,
+                       worker: str = "process") -> dict:
     """Step through a noisy current, U = 0.2 m/s +- ``noise`` uniform at every sample.
 
     The step latencies of the whole run (first model included) against the sample
     period, with the builds and cache hits the noise cost (default ``build_delay`` and
-    current filter).
+    current filter). ``worker`` as `_estimator`.
     """
-    from .loads import EstimatorConfig, WaveLoadEstimator
+    from .loads import EstimatorConfig
 
     config = EstimatorConfig(body=body)
     currents = _NODE_U + np.random.default_rng(0).uniform(-noise, noise, steps)
     eta = _node_elevation(config, steps, _NODE_U)
-    with WaveLoadEstimator(config) as est:
+    with _estimator(config, worker) as est:
         times, outs = _node_run(est, eta, currents)
     d = outs[-1].diagnostics
-    return {"body": body, "noise_m_s": noise, "steps": steps, "answered": len(outs),
+    return {"body": body, "worker": worker, "noise_m_s": noise, "steps": steps,
+            "answered": len(outs),
             "builds": d.builds, "cache_hits": d.cache_hits,
             "max_step_us": float(times.max()) * 1e6,
             "median_step_us": float(np.median(times)) * 1e6,
             "time_step_us": config.time_step * 1e6}
+
+
+def node_realtime_builds(body: str = "fixed", worker: str = "process", steps: int = 500,
+                         every: int = 80) -> dict:
+    """Step at real time (one sample per ``time_step``) through a build every ``every`` samples.
+
+    The current steps up 0.05 m/s every ``every`` samples (unfiltered), so that a model
+    is built, taken into use and blended in again and again while the stream runs at its
+    own pace, as it does in the node. Each step is classed by what the model worker
+    does meanwhile: a build running, a build late at its ready sample (the step waits
+    for it), or nothing. Largest step of each class (us), their counts, the builds'
+    wall times (s) and the budget ``build_delay``; ``worker`` as `_estimator`.
+    """
+    from .loads import EstimatorConfig
+
+    config = EstimatorConfig(body=body, current_time_constant=0.0)
+    dt = config.time_step
+    currents = 0.05 * (np.arange(steps) // every)
+    eta = _node_elevation(config, steps, 0.0)
+    times, kinds = np.empty(steps), np.zeros(steps, int)  # 0 idle, 1 running, 2 late
+    with _estimator(config, worker) as est:
+        pool = est._pool
+        time.sleep(5.0)  # the worker's start-up (the node's first model comes later)
+        due = time.perf_counter()
+        for i, (e, u) in enumerate(zip(eta, currents, strict=True)):
+            job = pool._models.get(pool._last)
+            if job is not None and not job.done():
+                kinds[i] = 2 if pool._ready_at[pool._last] <= i else 1
+            t0 = time.perf_counter()
+            est.step(e, u)
+            times[i] = time.perf_counter() - t0
+            due += dt
+            time.sleep(max(0.0, due - time.perf_counter()))
+        builds = [f.result().seconds for f in pool._models.values() if f.exception() is None]
+    out = {"body": body, "worker": worker, "steps": steps, "builds": len(builds),
+           "build_s_max": max(builds), "budget_s": round(config.build_delay / dt) * dt,
+           "time_step_us": dt * 1e6}
+    for kind, name in enumerate(("idle", "running", "late")):
+        sel = times[kinds == kind]
+        out[f"{name}_steps"] = int(sel.size)
+        out[f"{name}_max_us"] = float(sel.max()) * 1e6 if sel.size else 0.0
+    return out
 
 
 def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_STEPS):
@@ -402,13 +456,20 @@ def node_figures() -> dict:
             callback[f"ROS callback, {body} regular"] = figures
     print("  node: ROS callback measured" if callback else "  node: no rclpy, callback skipped",
           file=sys.stderr)
-    switch = [node_switch("fixed"), node_switch("free")]
+    # Thread and process side by side, alternating, so that load hits both alike.
+    switch = [node_switch(body, worker=w) for body in ("fixed", "free")
+              for w in ("thread", "process")]
     print("  node: current switch measured", file=sys.stderr)
-    noisy = [node_noisy_current("fixed"), node_noisy_current("free")]
+    noisy = [node_noisy_current(body, worker=w) for body in ("fixed", "free")
+             for w in ("thread", "process")]
     print("  node: noisy current measured", file=sys.stderr)
+    realtime = [node_realtime_builds(body, w) for body in ("fixed", "free")
+                for w in ("thread", "process")]
+    print("  node: real-time builds measured", file=sys.stderr)
     jobs = node_worker_jobs()
     print("  node: worker jobs measured", file=sys.stderr)
     return {"cases": cases, "callback": callback, "switch": switch, "noisy_current": noisy,
+            "realtime_builds": realtime,
             "worker_jobs": jobs}
 
 
@@ -515,16 +576,24 @@ def main(args) -> int:
                   f"  (estimator {c['estimator_median_us']:.1f}, messages"
                   f" {c['ros_median_us']:.1f})")
         for sw in res["node"]["switch"]:
-            print(f"current switch 0 -> {_NODE_U} m/s, {sw['body']} body: worker build"
+            print(f"current switch 0 -> {_NODE_U} m/s, {sw['body']} body, build {sw['worker']}:"
                   f" {sw['build_s']:.3f} s (budget {sw['budget_s']:.2f} s), largest step"
                   f" {sw['max_step_us']:.0f} us over {sw['switch_steps']} steps"
                   f" (one sample {sw['time_step_us']:.0f} us)")
         for nc in res["node"]["noisy_current"]:
-            print(f"current {_NODE_U} +- {nc['noise_m_s']} m/s noise, {nc['body']} body:"
+            print(f"current {_NODE_U} +- {nc['noise_m_s']} m/s noise, {nc['body']} body, build"
+                  f" {nc['worker']}:"
                   f" {nc['answered']}/{nc['steps']} samples answered, {nc['builds']} builds,"
                   f" {nc['cache_hits']} cache hits, largest step {nc['max_step_us']:.0f} us"
                   f" (median {nc['median_step_us']:.0f}; one sample"
                   f" {nc['time_step_us']:.0f} us)")
+        for rt in res["node"]["realtime_builds"]:
+            print(f"real time, a build every 4 s, {rt['body']} body, build {rt['worker']}:"
+                  f" largest step {rt['running_max_us']:.0f} us while building"
+                  f" ({rt['running_steps']} steps), {rt['idle_max_us']:.0f} us otherwise"
+                  f" ({rt['idle_steps']}), {rt['late_max_us']:.0f} us waiting for a late build"
+                  f" ({rt['late_steps']}); {rt['builds']} builds, longest"
+                  f" {rt['build_s_max']:.2f} s (budget {rt['budget_s']:.2f} s)")
         jobs = res["node"]["worker_jobs"]
         print(f"irregular sea, worker jobs per refit: 50-tone decomposition"
               f" {jobs['decomposition_s']:.3f} s, predictor fit {jobs['predictor_fit_s']:.3f} s"

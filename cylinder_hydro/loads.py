@@ -40,7 +40,7 @@ identified peak). The measured current is low-pass filtered and rounded to
 models are keyed by (that target current, tuning frequency), a tuning frequency
 reused while the identified one stays within ``frequency_tolerance`` of it.
 Assembling and factorising a model takes 0.2-1 s, many time steps, so a new model
-is built in a worker thread while the old one keeps stepping, one build at a time,
+is built in a worker process while the old one keeps stepping, one build at a time,
 built models cached (:mod:`cylinder_hydro.model_pool`). The new model then starts
 from rest, ramps the wave in, settles, and its force is blended into the output
 over one period, after which it alone is stepped. The spectral decomposition (up
@@ -69,6 +69,7 @@ Each case adds a message to the step's diagnostics.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import time
 from collections import deque
@@ -93,7 +94,7 @@ from .incident_filter import (
     minimum_fit_samples,
 )
 from .model import ModelSpec, TimeDomainModel, check_damping_zone
-from .model_pool import ModelPool
+from .model_pool import ModelPool, model_worker
 from .motions import CrankNicolson, EquationsOfMotion
 from .wave_analysis import (
     RegularWaveEstimator,
@@ -183,7 +184,7 @@ class EstimatorConfig:
         ignored, a real step is taken late); see docs/robustness.md.
     build_delay : float
         Sample time (s), >= 0, that a new model or spectral decomposition is
-        given in a worker thread: asked for at sample n, it is used from sample
+        given in a worker: asked for at sample n, it is used from sample
         n + round(build_delay / time_step), waited for there if not done. It
         makes the outputs independent of thread timing; 0 waits at once.
     identification_interval : float
@@ -449,7 +450,7 @@ class StepOutput:
 
 
 class _IncidentParts:
-    """A model's incident kernels and second-order force, built with it in the worker thread.
+    """A model's incident kernels and second-order force, built with it in the worker.
 
     The incident terms of the model (forcing on all panels, pressure at the hull points)
     and of the second-order force (its incident fields) are one stacked kernel matrix on
@@ -489,11 +490,43 @@ class _Built:
         Eq. (12) with the fitted added mass and damping (free body), else None.
     incident : _IncidentParts
         Its incident kernels and second-order force, built on ``model``.
+    seconds : float
+        Wall time of the build in the worker (s).
     """
 
     model: TimeDomainModel
     eom: EquationsOfMotion | None
     incident: _IncidentParts
+    seconds: float
+
+
+def _spec(config: EstimatorConfig, key: tuple[float, float]) -> ModelSpec:
+    return ModelSpec(
+        hull=config.hull, current=key[0], omega_e=key[1], dt=config.time_step,
+        fs_condition=config.fs_condition, grid=config.grid, rho=config.density,
+        g=config.gravity, damping_zone=config.damping_zone,
+    )
+
+
+def build_model(config: EstimatorConfig, key: tuple[float, float]) -> _Built:
+    """Assemble the model of ``key`` (U m/s, w rad/s), its incident parts and eq. (12).
+
+    Run in the model worker process (:func:`~cylinder_hydro.model_pool.model_worker`):
+    all of it takes a good part of a second.
+    """
+    start = time.perf_counter()
+    model = TimeDomainModel(_spec(config, key))
+    eom = None
+    if config.body == "free":
+        w0 = intrinsic_frequency(np.array([key[1]]), key[0], config.gravity,
+                                 config.fs_condition)
+        case = Case(omega0=float(w0[0]), current=key[0], hull=config.hull,
+                    fs_condition=config.fs_condition, rho=config.density, g=config.gravity,
+                    grid=config.grid)
+        # solve_case runs at its own step, 1/50 of the period, on a model of its own.
+        eom = EquationsOfMotion.from_coefficients(solve_case(case), model)
+    incident = _IncidentParts(model)
+    return _Built(model, eom, incident, time.perf_counter() - start)
 
 
 def _own_state(model: TimeDomainModel) -> TimeDomainModel:
@@ -613,8 +646,10 @@ class WaveLoadEstimator:
         self._filter = CurrentFilter(dt, config.current_time_constant,
                                      config.current_resolution, config.current_hysteresis)
         self._fitter = ThreadPoolExecutor(1, thread_name_prefix="wave-load-fit")
-        self._pool = ModelPool(self._build, self._make_slot, self._delay_steps, _CACHE_SIZE,
-                               _SETTLE_PERIODS, _BLEND_PERIODS)
+        model_worker()  # started now: its start-up is not charged to the first build
+        self._pool = ModelPool(functools.partial(build_model, config), self._make_slot,
+                               self._delay_steps, _CACHE_SIZE, _SETTLE_PERIODS, _BLEND_PERIODS,
+                               model_worker)
         w = config.wave_frequency
         self._fit_job: Future | None = None  # the spectral decomposition in its worker
         if config.max_components == 1:
@@ -958,31 +993,6 @@ class WaveLoadEstimator:
 
     # -- models -----------------------------------------------------------------------
 
-    def _spec(self, key: tuple[float, float]) -> ModelSpec:
-        cfg = self.config
-        return ModelSpec(
-            hull=cfg.hull, current=key[0], omega_e=key[1], dt=cfg.time_step,
-            fs_condition=cfg.fs_condition, grid=cfg.grid, rho=cfg.density, g=cfg.gravity,
-            damping_zone=cfg.damping_zone,
-        )
-
-    def _build(self, key: tuple[float, float]) -> _Built:
-        """Assemble the model of ``key``, its incident parts and a free body's eq. (12).
-
-        In the worker thread: all of it takes a good part of a second.
-        """
-        model = TimeDomainModel(self._spec(key))
-        eom = None
-        if self.config.body == "free":
-            cfg, spec = self.config, model.spec
-            w0 = intrinsic_frequency(np.array([key[1]]), key[0], cfg.gravity, cfg.fs_condition)
-            case = Case(omega0=float(w0[0]), current=key[0], hull=spec.hull,
-                        fs_condition=cfg.fs_condition, rho=cfg.density, g=cfg.gravity,
-                        grid=cfg.grid)
-            # solve_case runs at its own step, 1/50 of the period, on a model of its own.
-            eom = EquationsOfMotion.from_coefficients(solve_case(case), model)
-        return _Built(model, eom, _IncidentParts(model))
-
     def _make_slot(self, key: tuple[float, float], built: _Built) -> _Slot:
         """Take a built model into use: a slot of its own state (stepping thread, cheap)."""
         return _Slot(key, built, self.config.ramp_periods * 2 * math.pi / key[1])
@@ -1074,7 +1084,8 @@ class WaveLoadEstimator:
             warnings.append(
                 f"model current {model_current:.6g} m/s differs from the filtered current "
                 f"{filtered:.6g} m/s by more than current_resolution = "
-                f"{cfg.current_resolution} m/s" + (": switching" if pool.switching else ""))
+                f"{cfg.current_resolution} m/s"
+                + (f": {pool.switch_note(self._n - 1, cfg.time_step)}" if pool.switching else ""))
         tau = U * tuning / cfg.gravity
         diagnostics = Diagnostics(
             latency=time.perf_counter() - start,

@@ -3,7 +3,11 @@
 A model is keyed by (U, w): current (m/s, a multiple of the resolution) and tuning
 frequency (rad/s). Building one (assembly, factorisation, for a free body the fit of its
 added mass and damping, and the second-order force's operators) takes 0.2-1 s, many
-samples, so it runs in one worker thread while the model in use keeps stepping.
+samples, so it runs in a worker while the model in use keeps stepping: a worker *process*
+for the estimator (:func:`model_worker`), since a build in a thread of the stepping
+process holds the interpreter lock through its Python parts and stalls the steps (tens
+of ms on a loaded 2-core machine, docs/robustness.md); the built model is pickled back
+(about 5 MB, a few ms).
 
 Builds. At most one build is in flight: asked for at sample n, it has the samples up to
 n + ``delay_steps`` (its *ready* sample), and the model is used from there on, waited for
@@ -33,12 +37,48 @@ ramp is followed in steps rather than never.
 from __future__ import annotations
 
 import math
+import multiprocessing
+import threading
 from collections import OrderedDict
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 Key = tuple[float, float]
+
+_worker: ProcessPoolExecutor | None = None
+_worker_lock = threading.Lock()
+
+
+def _one_blas_thread() -> None:
+    """Worker initializer: one BLAS thread, as the node steps; builds repeat to the bit."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
+
+
+def _import_models() -> None:
+    """Import the model code: the worker's first job, before the first build needs it."""
+    from . import loads  # noqa: F401
+
+
+def model_worker() -> ProcessPoolExecutor:
+    """Return the process's model-build worker: one 'spawn' process, shared, made on first use.
+
+    Spawned, never forked: a fork would copy the parent's threads' locks and a live
+    rclpy/DDS context. One process serves every estimator of the interpreter; it is
+    started, and imports the model code (1-4 s on a loaded machine), as soon as the
+    first estimator is made, so that the first build does not wait for it. Builds of
+    several estimators queue in it. A worker that died is replaced at the next call.
+    """
+    global _worker
+    with _worker_lock:
+        if _worker is None or getattr(_worker, "_broken", False):
+            _worker = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                                          initializer=_one_blas_thread)
+            _worker.submit(_import_models)
+        return _worker
 
 
 class ModelPool:
@@ -47,8 +87,8 @@ class ModelPool:
     Parameters
     ----------
     build : callable
-        ``build(key)`` returns the built model of ``key`` (run in the worker thread);
-        ValueError when no model exists for it.
+        ``build(key)`` returns the built model of ``key`` (run in the worker; picklable
+        for a process); ValueError when no model exists for it.
     make_slot : callable
         ``make_slot(key, built)`` returns a slot to step (on the stepping thread, cheap).
         A slot has ``key``, ``age`` (s forced), ``ramp_s`` (s).
@@ -59,17 +99,24 @@ class ModelPool:
     settle_periods, blend_periods : float
         Periods of the tuning frequency a pending slot runs after its ramp before it is
         blended in, and over which it is blended.
+    worker : callable, optional
+        ``worker()`` returns the executor builds are submitted to (:func:`model_worker`
+        for the estimator); by default a thread of the pool's own.
     """
 
     def __init__(self, build: Callable[[Key], Any], make_slot: Callable[[Key, Any], Any],
                  delay_steps: int, cache_size: int, settle_periods: float,
-                 blend_periods: float):
+                 blend_periods: float, worker: Callable[[], Executor] | None = None):
         self._build = build
         self._make_slot = make_slot
         self._delay = int(delay_steps)
         self._cache_size = cache_size
         self._settle, self._blend = settle_periods, blend_periods
-        self._executor = ThreadPoolExecutor(1, thread_name_prefix="wave-load-model")
+        self._thread = None
+        if worker is None:
+            self._thread = ThreadPoolExecutor(1, thread_name_prefix="wave-load-model")
+            worker = lambda: self._thread  # noqa: E731
+        self._worker = worker
         self._models: OrderedDict[Key, Future] = OrderedDict()
         self._ready_at: dict[Key, int] = {}  # first sample a key's model may be used
         self._in_flight: Key | None = None
@@ -112,7 +159,7 @@ class ModelPool:
         if last is not None:
             last.exception()  # one job at a time: wait if the previous build is late
         self._last = key
-        self._models[key] = self._executor.submit(self._build, key)
+        self._models[key] = self._worker().submit(self._build, key)
         self._ready_at[key] = n + self._delay
         self._in_flight = key
         self.builds += 1
@@ -162,15 +209,20 @@ class ModelPool:
     def _ready(self, key: Key, n: int) -> Any | None:
         """Return the built model of ``key`` if usable at sample n (waiting for it), else None.
 
-        A failed build is recorded in `failed` and dropped from the cache.
+        A failed build is recorded in `failed` and dropped from the cache; one lost with
+        its worker process is dropped too, and asked for again (a new worker) while it is
+        the target.
         """
         fut = self._models.get(key)
         if fut is None or n < self._ready_at[key]:
             return None
         try:
             built = fut.result()
-        except ValueError as error:
-            self.failed[key] = str(error)
+        except (ValueError, BrokenProcessPool) as error:
+            if isinstance(error, ValueError):
+                self.failed[key] = str(error)
+            else:
+                self._target = None  # the next update schedules the target afresh
             del self._models[key], self._ready_at[key]
             if self._in_flight == key:
                 self._in_flight = None
@@ -234,10 +286,32 @@ class ModelPool:
         settle = slot.ramp_s + self._settle * period
         return min(max((slot.age - settle) / (self._blend * period), 0.0), 1.0)
 
+    def switch_note(self, n: int, dt: float) -> str:
+        """Describe the switch under way at sample n, time step dt (s), for a warning.
+
+        With a pending slot: the sample time (s) until it alone is stepped (end of its
+        blend); with the target's build in flight: the time until its ready sample.
+        """
+        slot = self.pending
+        if slot is not None:
+            period = 2 * math.pi / slot.key[1]
+            left = slot.ramp_s + (self._settle + self._blend) * period - slot.age
+            return (f"switching: the model for {slot.key[0]:.6g} m/s takes over in "
+                    f"{max(left, 0.0):.3g} s")
+        key = self._target
+        if key is not None and key == self._in_flight:
+            left = (self._ready_at[key] - n) * dt
+            return (f"switching: the model for {key[0]:.6g} m/s is built, ready in "
+                    f"{max(left, 0.0):.3g} s, then warmed up")
+        return "switching"
+
     def promote(self) -> None:
         """Make the pending slot the active one (its blend is complete)."""
         self.active, self.pending = self.pending, None
 
     def close(self) -> None:
-        """Stop the worker; a running build is dropped."""
-        self._executor.shutdown(wait=False, cancel_futures=True)
+        """Drop the builds not started; a running one finishes unused (a shared worker goes on)."""
+        for fut in self._models.values():
+            fut.cancel()
+        if self._thread is not None:
+            self._thread.shutdown(wait=False, cancel_futures=True)

@@ -335,6 +335,12 @@ class PointPhasors:
         self._cache_size = int(cache_size)
         self._last = (None, None)  # (IncidentWave, (its vectors, coefficient constants))
 
+    def __getstate__(self) -> dict:
+        """State without the caches: a model built in a worker process is sent back lighter."""
+        state = self.__dict__.copy()
+        state["_cache"], state["_last"] = {}, (None, None)
+        return state
+
     def vectors(self, k: np.ndarray, w: np.ndarray) -> dict[str, np.ndarray]:
         """Return each combination's complex (n_points, n_waves) V, cached per frequency set.
 

@@ -1,11 +1,20 @@
-"""ModelPool: one build in flight, a newer target replaces the queued one, cache hits, switch."""
+"""ModelPool: one build in flight, a newer target replaces the queued one, cache hits, switch.
+
+And the estimator's worker process: its model is the one built here, to the last bit.
+"""
 
 import math
+import os
 import threading
+from concurrent.futures.process import BrokenProcessPool
 
+import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
-from cylinder_hydro.model_pool import ModelPool
+from cylinder_hydro import loads
+from cylinder_hydro.loads import EstimatorConfig, build_model
+from cylinder_hydro.model_pool import ModelPool, model_worker
 
 W = 2.0  # tuning frequency (rad/s): a period of pi s
 
@@ -109,4 +118,61 @@ def test_close_tunings_are_reused(tolerance, expected):
     pool, _ = _pool(delay=0)
     pool.update((0.0, W), 0, [])
     assert pool.key_for(0.0, 2.02, tolerance) == expected
+    pool.close()
+
+
+def test_a_build_lost_with_its_worker_process_is_asked_for_again():
+    calls = []
+
+    def build(key):
+        calls.append(key)
+        if len(calls) == 1:
+            raise BrokenProcessPool('worker died')
+        return key
+
+    pool, _ = _pool(delay=0, build=build)
+    warnings = []
+    pool.update((0.1, W), 0, warnings)
+    assert pool.active is None and not pool.failed
+    pool.update((0.1, W), 1, warnings)
+    assert pool.active.key == (0.1, W) and pool.builds == 2 and not warnings
+    pool.close()
+
+
+def test_the_estimator_builds_in_another_process_the_same_model_to_the_bit():
+    config = EstimatorConfig(body='free')
+    key = (0.2, 3.13)
+    worker = model_worker()
+    assert worker.submit(os.getpid).result() != os.getpid()
+    remote = worker.submit(build_model, config, key).result()
+    with threadpool_limits(limits=1, user_api='blas'):  # as the worker's initializer
+        local = build_model(config, key)
+    for name in ('folded', '_ring'):
+        assert np.array_equal(getattr(remote.model.stepper, name),
+                              getattr(local.model.stepper, name))
+    assert np.array_equal(remote.incident.kernels, local.incident.kernels)
+    assert np.array_equal(remote.eom.added_mass, local.eom.added_mass)
+    assert np.array_equal(remote.eom.damping, local.eom.damping)
+    # Stepped alike: the same forces, first and second order, to the last bit.
+    eta = 0.1 * np.sin(3.13 * 0.05 * np.arange(400))
+    slots = [loads._Slot(key, b, 4.0) for b in (remote, local)]
+    span = slots[0].span
+    for n in range(2 * span + 1, 2 * span + 61):
+        window = eta[n - 2 * span - 1:n]
+        (f1, s1), (f2, s2) = (s.step(window) for s in slots)
+        assert np.array_equal(f1, f2) and np.array_equal(s1, s2)
+    assert np.any(f1 != 0.0)
+
+
+def test_the_switch_note_says_when_the_new_model_is_ready_and_takes_over():
+    pool, _ = _pool(delay=5)
+    for n in range(6):
+        pool.update((0.0, W), n, [])
+    pool.update((0.1, W), 6, [])
+    assert pool.switch_note(6, 0.05) == ('switching: the model for 0.1 m/s is built, '
+                                         'ready in 0.25 s, then warmed up')
+    for n in range(7, 12):
+        pool.update((0.1, W), n, [])
+    pool.pending.age = 0.5  # ramp 1 s, settle 3 and blend 1 period of pi s: 12.57 s left
+    assert pool.switch_note(11, 0.05) == 'switching: the model for 0.1 m/s takes over in 13.1 s'
     pool.close()
