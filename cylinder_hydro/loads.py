@@ -49,8 +49,8 @@ to 0.2 s for ten tones) also runs in a worker thread.
 Reproducibility. A model or decomposition asked for at sample n is used from
 sample n + round(``build_delay`` / ``time_step``) on, the step waiting for it
 there if it is not done yet; it is never used earlier, even when done. The
-outputs are therefore a function of the samples alone, not of the worker
-threads' timing, so that a recorded run can be recomputed offline exactly
+outputs are therefore a function of the samples alone, not of the workers'
+timing, so that a recorded run can be recomputed offline exactly
 (``cylinder-hydro check``). ``build_delay`` = 0 (or ``block_on_build``) waits
 at the sample of the request.
 

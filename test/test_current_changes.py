@@ -241,3 +241,89 @@ def test_two_tones_in_a_current_step():
         ratio = f_hat / (a * np.exp(1j * p)) / ref
         np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.05)
         np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.05)
+
+
+# Irregular sea: a JONSWAP record of encounter frequencies (Hs 0.1 m, Tp 2.24 s, gamma
+# 3.3, 200 tones in 0.45-1.75 of the peak, as test_irregular.py), 4 identified tones, at
+# a latency of one peak period, where the kernels' future taps are data rather than
+# forecast (docs/irregular.md). The identified peak of such a sea moves between refits
+# (2.3-3.6 rad/s here), so the models are retuned at a constant current too: the builds
+# the current costs are counted beyond those of a run at the final model's constant
+# current through the same record, which is also the settled reference, compared sample
+# by sample over the last 20 s.
+TP, LATENCY = 2.24, 2.24
+T_SEA = 40.0  # s: the current changes from here on (the first model is in use by then)
+
+
+def _sea_record(steps):
+    from cylinder_hydro import wave_signals as ws
+
+    wp = 2 * math.pi / TP
+    comps = ws.jonswap(0.1, TP, 3.3, 200, 0.45 * wp, 1.75 * wp, seed=1)
+    return ws.elevation(comps, 0.05 * np.arange(steps))
+
+
+def _sea_current(kind):
+    u = _current(kind)
+    shift = round((T_SEA - T_CHANGE) / 0.05)
+    return lambda n: u(n - shift) if kind in ('step', 'ramp') or n >= shift else 0.2
+
+
+def _run_samples(config, eta, u):
+    outputs = []
+    with WaveLoadEstimator(config) as est:
+        for n, value in enumerate(eta):
+            est.wait_for_workers()
+            outputs.append(est.step(float(value), u(n)))
+    return outputs
+
+
+def _sea_settled(outputs, final):
+    """{sample: force} of the last 20 s, where the output model is at the final current."""
+    end = outputs[-1].time
+    return {round(o.time / 0.05): o.first_order for o in outputs
+            if o.diagnostics.model_current == final and o.diagnostics.ready
+            and o.time > end - 20.0}
+
+
+def _irregular_sequence(kind, body, steps, max_builds):
+    config = EstimatorConfig(time_step=0.05, max_components=4, latency=LATENCY, body=body)
+    eta = _sea_record(steps)
+    outputs = _run_samples(config, eta, _sea_current(kind))
+    assert len(outputs) == steps
+    lag = round(LATENCY / 0.05)
+    np.testing.assert_allclose([o.time for o in outputs], 0.05 * (np.arange(steps) - lag),
+                               atol=1e-9)
+    assert all(np.all(np.isfinite(o.first_order)) for o in outputs)
+    last = outputs[-1].diagnostics
+    excess = _largest_excess_step(outputs)
+    assert np.all(excess < 0.05), excess
+    final = last.model_current
+    assert abs(final - last.filtered_current) <= config.current_resolution
+    steady = _run_samples(config, eta, lambda n: final)
+    own = steady[-1].diagnostics.builds  # the sea's retuning alone
+    assert last.builds <= own + max_builds, (last.builds, own, last.cache_hits)
+    mine, ref = _sea_settled(outputs, final), _sea_settled(steady, final)
+    common = sorted(set(mine) & set(ref))
+    assert len(common) >= round(19.0 / 0.05), len(common)
+    a = np.array([mine[n] for n in common])
+    b = np.array([ref[n] for n in common])
+    nrms = np.sqrt(np.mean((a - b) ** 2, axis=0)) / np.std(b, axis=0)
+    assert np.all(nrms < 0.02), nrms
+    return last, own, excess, nrms
+
+
+def test_irregular_sea_fixed_body_current_step():
+    # Measured: 10 builds, 7 of them the sea's retuning (as at the constant current).
+    _irregular_sequence('step', 'fixed', 2400, 6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('body', ['fixed', 'free'])
+@pytest.mark.parametrize('kind, steps, max_builds', [
+    ('step', 2400, 6), ('ramp', 3200, 14), ('noise 0.05', 2400, 4), ('noise 0.1', 2400, 5),
+    ('alternate every sample', 2400, 4)])
+def test_irregular_sea_follows_the_filtered_current(kind, steps, max_builds, body):
+    if body == 'fixed' and kind == 'step':
+        pytest.skip('in the default suite')
+    _irregular_sequence(kind, body, steps, max_builds)
