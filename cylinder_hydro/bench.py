@@ -262,7 +262,7 @@ def _estimator(config, worker: str):
 
     est = WaveLoadEstimator(config)
     if worker == "thread":
-        thread = ThreadPoolExecutor(1)
+        thread = est._pool._thread = ThreadPoolExecutor(1)  # shut down by est.close()
         est._pool._worker = lambda: thread
     elif worker != "process":
         raise ValueError(f"worker must be 'process' or 'thread', got {worker!r}")

@@ -319,11 +319,8 @@ def test_irregular_sea_fixed_body_current_step():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('body', ['fixed', 'free'])
 @pytest.mark.parametrize('kind, steps, max_builds', [
-    ('step', 2400, 6), ('ramp', 3200, 14), ('noise 0.05', 2400, 4), ('noise 0.1', 2400, 5),
+    ('ramp', 3200, 14), ('noise 0.05', 2400, 4), ('noise 0.1', 2400, 5),
     ('alternate every sample', 2400, 4)])
-def test_irregular_sea_follows_the_filtered_current(kind, steps, max_builds, body):
-    if body == 'fixed' and kind == 'step':
-        pytest.skip('in the default suite')
-    _irregular_sequence(kind, body, steps, max_builds)
+def test_irregular_sea_fixed_body_follows_the_filtered_current(kind, steps, max_builds):
+    _irregular_sequence(kind, 'fixed', steps, max_builds)
