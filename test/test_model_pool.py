@@ -151,8 +151,8 @@ def test_the_estimator_builds_in_another_process_the_same_model_to_the_bit():
         assert np.array_equal(getattr(remote.model.stepper, name),
                               getattr(local.model.stepper, name))
     assert np.array_equal(remote.incident.kernels, local.incident.kernels)
-    assert np.array_equal(remote.eom.added_mass, local.eom.added_mass)
-    assert np.array_equal(remote.eom.damping, local.eom.damping)
+    for name in ('response_phi', 'force', 'restoring'):
+        assert np.array_equal(getattr(remote.coupling, name), getattr(local.coupling, name))
     # Stepped alike: the same forces, first and second order, to the last bit.
     eta = 0.1 * np.sin(3.13 * 0.05 * np.arange(400))
     slots = [loads._Slot(key, b, 4.0) for b in (remote, local)]
