@@ -33,31 +33,68 @@ would put it at (w dt)^2 / 3). The stepper's newest level is then corrected by W
 that the state, and everything read from it (the second-order force), is the coupled
 field's.
 
+The free sway has no restoring force and, at zero frequency, no damping: any impulse
+would set it drifting without bound, and the second-order force, linearised in X, would
+take the drifted position for a motion. Two centrings act on the sway.
+
+The start. The ramp that starts the first model from rest leaves the free sway a mean
+velocity (-6.1 mm/s for a 0.1 m wave at w sqrt(R/g) = 1, 4.5 % of the sway velocity
+amplitude). While the ramp and START_PERIODS periods after it last, a stiff centring
+takes it out: a spring M (START_SPRING w_tune^2) and a damper on X' low-passed at
+START_CUTOFF w_tune, of stiffness M (START_DAMPING w_tune^2) at high frequency; both are
+faded out over those periods, slowly enough (weight 1 - r of the ramp r) that the wave
+response they modify (up to 7 % more sway amplitude) hands the free mode no impulse.
+The published sway is off by that much during the start; the mean velocity left is
+0.05 mm/s, the offset 1 mm (docs/irregular.md).
+
+The steady centring, always on: a soft spring k and a damper c on the slow part z of the
+sway velocity, z a first-order low-pass of X' at w_f,
+
+    force on the sway = - k X - c z,   z' = w_f (X' - z),
+
+scaled by the centring frequency W = SWAY_CENTRING w_tune, W^2 M the added stiffness at
+high frequency, k + c w_f = M W^2: k = M W^2 / 9, w_f = sqrt(3) W, c w_f = 8/9 M W^2.
+The mode of a mass M on this spring and low-passed damper,
+s^3 + w_f s^2 + W^2 s + k w_f / M = 0, has a triple root at -W / sqrt(3): the rigid-body
+mode is critically damped, far below the sea, and the low-pass in the feedback keeps
+it stable for any c > 0 (Routh). At a wave frequency w the centring adds a dynamic
+stiffness k + c i w w_f / (w_f + i w): M W^2 (1 - 8/9 w_f^2 / (w_f^2 + w^2)) in phase
+with X, 0.16 % of M w^2 at the tuning frequency (0.8 % at 0.45 of it), and
+8/9 M W^2 w_f w / (w_f^2 + w^2) in quadrature, 0.01 %.
+
 A model taken into use while another steps (a retuning) starts from rest; its body
 follows the stepping model's motion (prescribed, ramped in with the wave) until it is
-blended in, and moves freely from that state on, so that a switch never restarts the
-motion. The free sway has no restoring force and, at zero frequency, no damping: any
-impulse (the ramp at the start of the first model, the small mismatch of a new model's
-radiation memory at a hand-over) would set it drifting without bound, and the
-second-order force, linearised in X, would take the drifted position for a motion. A
-soft spring M (SWAY_CENTRING w_tune)^2 keeps that rigid-body mode a bounded oscillation
-at 1/20 of the tuning frequency, far below the sea; it changes the sway response at
-wave frequency w by (SWAY_CENTRING w_tune / w)^2, 0.25 % at the tuning frequency
-(docs/irregular.md).
+blended in, and moves freely from that state on, its slow velocity z included, without
+the start centring: a switch never restarts the motion.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg as la
 
+from .coefficients import ramp
 from .model import TimeDomainModel
 from .motions import mass_matrix, restoring_matrix
 
-#: Natural frequency of the soft sway spring over the tuning frequency (see the module
-#: docstring): the free sway's rigid-body mode stays bounded, at a cost of
-#: (SWAY_CENTRING w_tune / w)^2 in the sway response at wave frequency w.
-SWAY_CENTRING = 0.05
+#: Centring frequency W of the free sway over the tuning frequency (see the module
+#: docstring): the rigid-body mode is critically damped, its roots at -W / sqrt(3), at a
+#: cost of at most (SWAY_CENTRING w_tune / w)^2 in the sway response at wave frequency w.
+SWAY_CENTRING = 0.04
+#: The start centring (module docstring), over the tuning frequency w_tune: the spring
+#: M (START_SPRING w_tune^2), the damper's low-pass START_CUTOFF w_tune and its
+#: high-frequency stiffness M (START_DAMPING w_tune^2), faded out over START_PERIODS
+#: periods after the ramp.
+START_SPRING, START_CUTOFF, START_DAMPING, START_PERIODS = 0.02, 0.25, 0.1, 8.0
+
+
+def start_weight(periods_after_ramp: float) -> float:
+    """Weight (1 to 0) of the start centring that many tuning periods after the ramp."""
+    if periods_after_ramp <= 0.0:
+        return 1.0
+    return float(1.0 - ramp(periods_after_ramp, START_PERIODS)[0])
 
 
 class DirectCoupling:
@@ -78,7 +115,15 @@ class DirectCoupling:
     force : np.ndarray of shape (2, 4)
         The force (N/m) of that change, [K_x, K_v] (N/m^2, N s/m^2).
     mass, restoring : np.ndarray of shape (2, 2)
-        M (kg/m) and R (N/m^2).
+        M (kg/m) and R (N/m^2), the sway centring spring k included.
+    slow_damping : float
+        c (N s/m^2), the steady centring's damper on the slow velocity z.
+    slow_cutoff : float
+        w_f (rad/s), the low-pass that makes z of X'_sway.
+    start_spring, start_damping : float
+        The start centring's spring (N/m^2) and damper (N s/m^2) at full weight.
+    start_cutoff : float
+        Its low-pass (rad/s).
     dt : float
         Time step (s).
     """
@@ -99,12 +144,27 @@ class DirectCoupling:
             for phi, phin in zip(self.response_phi.T, self.response_phin.T, strict=True)])
         self.mass = mass_matrix(spec.hull, spec.rho, mass)
         self.restoring = restoring_matrix(model)
-        self.restoring[0, 0] += self.mass[0, 0] * (SWAY_CENTRING * spec.omega_e) ** 2
+        M, w_tune = self.mass[0, 0], spec.omega_e
+        centring = M * (SWAY_CENTRING * w_tune) ** 2  # M W^2
+        self.restoring[0, 0] += centring / 9
+        self.slow_cutoff = math.sqrt(3.0) * SWAY_CENTRING * w_tune
+        self.slow_damping = 8 / 9 * centring / self.slow_cutoff
+        self.start_spring = START_SPRING * M * w_tune ** 2
+        self.start_cutoff = START_CUTOFF * w_tune
+        self.start_damping = START_DAMPING * M * w_tune ** 2 / self.start_cutoff
         self.dt = spec.dt
         dt, Kv = self.dt, self.force[:, 2:]
         self._stiffness = self.restoring - self.force[:, :2]  # R - K_x
         self._damping = Kv
-        self._solve = np.linalg.inv(self.mass + self._stiffness * dt * dt / 4 - Kv * dt / 2)
+        # A low-pass z by the trapezoidal rule: z(i+1) = p z + q (X' + X'(i+1)),
+        # p = (1 - a) / (1 + a), q = a / (1 + a), a = cutoff dt / 2; X'(i+1) = V* + dt/2 X''
+        # makes its damping force implicit in X'' as the rest.
+        self._slow, self._start = (
+            ((1 - a) / (1 + a), a / (1 + a)) for a in (self.slow_cutoff * dt / 2,
+                                                       self.start_cutoff * dt / 2))
+        self._implicit = self.mass + self._stiffness * dt * dt / 4 - Kv * dt / 2
+        self._implicit[0, 0] += self.slow_damping * self._slow[1] * dt / 2
+        self._solve = np.linalg.inv(self._implicit)
 
 
 class BodyMotion:
@@ -119,6 +179,8 @@ class BodyMotion:
     def __init__(self, coupling: DirectCoupling):
         self.coupling = coupling
         self._state = np.zeros((3, 2))  # X (m), X' (m/s), X'' (m/s^2)
+        self.slow_velocity = 0.0  # z (m/s), the steady centring's low-passed X'_sway
+        self.start_velocity = 0.0  # (m/s) the start centring's
         self._y = np.zeros(4)
 
     @property
@@ -132,25 +194,43 @@ class BodyMotion:
         return self._state[1].copy()
 
     def step(self, model: TimeDomainModel, force0: np.ndarray,
-             leader: BodyMotion | None = None, gain: float = 1.0) -> np.ndarray:
+             leader: BodyMotion | None = None, gain: float = 1.0,
+             start: float = 0.0) -> np.ndarray:
         """Take the motion at the model's newest level; return the coupled force (N/m).
 
         ``model`` has just stepped with the incident forcing alone and ``force0`` (N/m)
         is the force of that level. Free (``leader`` None): the motion solving
-        M X'' + R X = F there. Following: ``gain`` times the ``leader``'s motion
-        (already stepped to this level). The stepper's newest level is corrected by the
-        motion's radiation, and the coupled force F0 + K_x X + K_v X' returned.
+        M X'' + R X = F - (c z + start (k_s X + c_s z_s)) e_sway there (the centrings of
+        the module docstring, the start's at weight ``start``). Following:
+        ``gain`` times the ``leader``'s motion and slow velocity (already stepped to
+        this level). The stepper's newest level is corrected by the motion's radiation,
+        and the coupled force F0 + K_x X + K_v X' returned.
         """
         c, s = self.coupling, self._state
         if leader is None:
             dt = c.dt
             X = s[0] + dt * s[1] + dt * dt / 4 * s[2]
             V = s[1] + dt / 2 * s[2]
-            s[2] = c._solve @ (force0 - c._stiffness @ X + c._damping @ V)
+            (p, q), (p_s, q_s) = c._slow, c._start
+            z = p * self.slow_velocity + q * (s[1, 0] + V[0])  # without X''
+            z_s = p_s * self.start_velocity + q_s * (s[1, 0] + V[0])
+            rhs = force0 - c._stiffness @ X + c._damping @ V
+            rhs[0] -= c.slow_damping * z
+            if start:
+                k_s, c_s = start * c.start_spring, start * c.start_damping
+                rhs[0] -= k_s * X[0] + c_s * z_s
+                implicit = c._implicit.copy()
+                implicit[0, 0] += k_s * dt * dt / 4 + c_s * q_s * dt / 2
+                s[2] = np.linalg.solve(implicit, rhs)
+            else:
+                s[2] = c._solve @ rhs
             s[1] = V + dt / 2 * s[2]
             s[0] = X + dt * dt / 4 * s[2]
+            self.slow_velocity = z + q * dt / 2 * s[2, 0]
+            self.start_velocity = z_s + q_s * dt / 2 * s[2, 0]
         else:
             s[:] = gain * leader._state
+            self.slow_velocity = gain * leader.slow_velocity
         y = self._y
         y[:2], y[2:] = s[0], s[1]
         st = model.stepper
