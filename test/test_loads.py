@@ -291,6 +291,13 @@ def test_drift_is_none_until_its_window_is_full():
     assert np.all(np.isfinite(outputs[-1].drift))
 
 
+def _slow_sway(t, x, w):
+    """Largest |X_sway - its harmonic at w| (m) over (t, x), the harmonic fitted."""
+    basis = np.column_stack([np.ones_like(t), np.cos(w * t), np.sin(w * t)])
+    coef = np.linalg.lstsq(basis, x[:, 0], rcond=None)[0]
+    return np.abs(x[:, 0] - basis[:, 1:] @ coef[1:]).max()
+
+
 @pytest.mark.parametrize('fn', [0.0, 0.07])
 def test_free_body_motion_matches_the_rao(fn):
     from cylinder_hydro.model import TimeDomainModel
@@ -306,25 +313,33 @@ def test_free_body_motion_matches_the_rao(fn):
     with WaveLoadEstimator(config, block_on_build=True) as est:
         outputs = _run_until(
             est, lambda t: amplitude * math.cos(w * t + phase), lambda t: case.current,
-            case.dt, 10 * period,
+            case.dt, 15 * period,
         )
-    chosen = [o for o in outputs if 7 * period < o.diagnostics.wave_age <= 10 * period + 1e-9]
-    t = np.array([o.time for o in chosen])
-    x = np.array([o.motion.position for o in chosen])
-    v = np.array([o.motion.velocity for o in chosen])
-    # The free sway's rigid-body mode (body_motion: a soft spring at 1/20 of the wave
-    # frequency, no damping) carries the ramp's impulse: over three periods a mean and a
-    # drift, fitted with the harmonic.
-    basis = np.column_stack([np.ones_like(t), t, np.cos(w * t), np.sin(w * t)])
-    coef = np.linalg.lstsq(basis, x, rcond=None)[0]
-    x_hat = coef[2] - 1j * coef[3]
-    _, v_hat = harmonic_fit(t, v, w)
+    age = np.array([o.diagnostics.wave_age for o in outputs])
+    t = np.array([o.time for o in outputs])
+    x = np.array([o.motion.position for o in outputs])
+    v = np.array([o.motion.velocity for o in outputs])
+    # Periods 12-15: past the ramp (2 periods) and the start centring faded out over 8
+    # more (body_motion), only the steady centring acts.
+    chosen = (12 * period < age) & (age <= 15 * period + 1e-9)
+    basis = np.column_stack([np.ones(chosen.sum()), np.cos(w * t[chosen]),
+                             np.sin(w * t[chosen])])
+    coef = np.linalg.lstsq(basis, x[chosen], rcond=None)[0]
+    x_hat = coef[1] - 1j * coef[2]
+    _, v_hat = harmonic_fit(t[chosen], v[chosen], w)
     ratio = x_hat / (amplitude * np.exp(1j * phase)) / rao
-    np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.02)
-    np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.02)
+    # U = 0 within 0.5 % (the steady centring costs 0.16 % in sway); in current the
+    # heave's 1.7 % is eq. (12)'s fitted coefficients' (docs/irregular.md).
+    np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.005 if fn == 0.0 else 0.02)
+    np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.01 if fn == 0.0 else 0.02)
     # The velocity is the motion's rate: i w X.
     np.testing.assert_allclose(v_hat, 1j * w * x_hat, rtol=0.02)
-    assert abs(coef[1][1]) < 1e-3 * abs(w * x_hat[1])  # heave, with its restoring, does not drift
+    # The sway's slow content (the free mode the ramp starts) is below 5 % of the wave's
+    # sway from 6 periods after the wave reaches the model on, in every 3 periods.
+    for first in range(6, 15, 3):
+        window = (first * period < age) & (age <= (first + 3) * period + 1e-9)
+        slow = _slow_sway(t[window], x[window], w)
+        assert slow < 0.05 * abs(x_hat[0]), (first, slow / abs(x_hat[0]))
     assert all(o.motion is not None and np.all(np.isfinite(o.first_order)) for o in outputs)
 
 
