@@ -64,8 +64,8 @@ with X, 0.16 % of M w^2 at the tuning frequency (0.8 % at 0.45 of it), and
 
 A model taken into use while another steps (a retuning) starts from rest; its body
 follows the stepping model's motion (prescribed, ramped in with the wave) until it is
-blended in, and moves freely from that state on, its slow velocity z included, without
-the start centring: a switch never restarts the motion.
+blended in, and moves freely from that state on, its slow velocities and the start
+centring's fade included: a switch never restarts the motion.
 """
 
 from __future__ import annotations
@@ -90,11 +90,14 @@ SWAY_CENTRING = 0.04
 START_SPRING, START_CUTOFF, START_DAMPING, START_PERIODS = 0.02, 0.25, 0.1, 8.0
 
 
-def start_weight(periods_after_ramp: float) -> float:
-    """Weight (1 to 0) of the start centring that many tuning periods after the ramp."""
-    if periods_after_ramp <= 0.0:
+def start_weight(faded: float) -> float:
+    """Weight (1 to 0) of the start centring, ``faded`` the fraction of its fade gone by.
+
+    Negative during the ramp (weight 1), at least 1 once faded out (weight 0).
+    """
+    if faded <= 0.0:
         return 1.0
-    return float(1.0 - ramp(periods_after_ramp, START_PERIODS)[0])
+    return float(1.0 - ramp(faded, 1.0)[0])
 
 
 class DirectCoupling:
@@ -231,6 +234,7 @@ class BodyMotion:
         else:
             s[:] = gain * leader._state
             self.slow_velocity = gain * leader.slow_velocity
+            self.start_velocity = gain * leader.start_velocity
         y = self._y
         y[:2], y[2:] = s[0], s[1]
         st = model.stepper

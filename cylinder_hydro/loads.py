@@ -79,7 +79,7 @@ from typing import Any
 
 import numpy as np
 
-from .body_motion import BodyMotion, DirectCoupling, start_weight
+from .body_motion import START_PERIODS, BodyMotion, DirectCoupling, start_weight
 from .coefficients import ramp
 from .current_filter import CurrentFilter
 from .drift import SecondOrderForce
@@ -499,7 +499,10 @@ class _Slot:
         incident = built.incident
         self.second_order = incident.second_order.bound_to(model)
         self.X, self.X_dot = np.zeros(2), np.zeros(2)
-        self._started = True  # free from rest: the start centring acts (body_motion)
+        # The start centring's clock (s from the first model's ramp end) and fade (s):
+        # a body following another takes both, so a hand-over never cuts it short.
+        self.start_clock = -ramp_s
+        self.start_fade = START_PERIODS * 2 * math.pi / model.spec.omega_e
         self.span, self.band_top = incident.span, incident.band_top
         self.kernels, self._parts = incident.kernels, incident.parts
 
@@ -533,10 +536,11 @@ class _Slot:
         force = model.pressure.integrate(p)
         if self.body is not None:
             follow = None if leader is None or leader.body is None else leader.body
-            if follow is not None:
-                self._started = False  # moves on from the leader's motion
-            start = start_weight((age - self.ramp_s) * model.spec.omega_e / (2 * math.pi)) \
-                if self._started else 0.0
+            if follow is None:
+                self.start_clock += model.spec.dt
+            else:
+                self.start_clock, self.start_fade = leader.start_clock, leader.start_fade
+            start = start_weight(self.start_clock / self.start_fade)
             force = self.body.step(model, force, follow, gain, start)
             self.X, self.X_dot = self.body.position, self.body.velocity
         second = self.second_order.instantaneous(values[m:], 0.0, self.X, self.X_dot)

@@ -343,6 +343,46 @@ def test_free_body_motion_matches_the_rao(fn):
     assert all(o.motion is not None and np.all(np.isfinite(o.first_order)) for o in outputs)
 
 
+@pytest.mark.slow
+def test_free_body_hand_over_adds_no_slow_sway():
+    # The wave steps from w to 1.07 w (phase continuous) 14 periods in, past the start
+    # centring: with the default tolerance (0.05) the node retunes and hands the body
+    # over to the new model; with tolerance 0.5 the first model carries on (the direct
+    # coupling is right at every frequency). The step itself sets the free sway's mode
+    # going in both (a body with no restoring takes any impulse), each decaying by its
+    # model's steady centring (W scales with the tuning frequency); the runs'
+    # difference, the hand-over's kick and that, has slow content below 5 % of the
+    # wave's sway throughout.
+    case = Case.nondimensional(1.0, 0.0)
+    w1, dt = case.omega_e, case.dt
+    w2, t_step = 1.07 * w1, 14 * 2 * math.pi / w1
+    period = 2 * math.pi / w2
+    steps = round((t_step + 30 * period) / dt)
+
+    def phase(t):
+        return w1 * t if t < t_step else w1 * t_step + w2 * (t - t_step)
+
+    runs = []
+    for tolerance in (0.05, 0.5):
+        config = EstimatorConfig(time_step=dt, current_resolution=1e-6, body='free',
+                                 identification_window=4 * 2 * math.pi / w1,
+                                 frequency_tolerance=tolerance)
+        with WaveLoadEstimator(config, block_on_build=True) as est:
+            runs.append([est.step(0.1 * math.cos(phase(n * dt)), 0.0) for n in range(steps)])
+    retuned, kept = runs
+    assert retuned[-1].diagnostics.tuning_frequency == pytest.approx(w2, rel=0.05)
+    assert retuned[-1].diagnostics.tuning_frequency != kept[-1].diagnostics.tuning_frequency
+    t = np.array([o.time for o in retuned])
+    x = np.array([o.motion.position for o in retuned])
+    difference = x - np.array([o.motion.position for o in kept])
+    for first in range(0, 30, 3):
+        window = (t > t_step + first * period) & (t <= t_step + (first + 3) * period)
+        basis = np.column_stack([np.cos(w2 * t[window]), np.sin(w2 * t[window])])
+        wave_sway = abs(complex(*np.linalg.lstsq(basis, x[window, 0], rcond=None)[0]))
+        slow = _slow_sway(t[window], difference[window], w2)
+        assert slow < 0.05 * wave_sway, (first, slow / wave_sway)
+
+
 def test_model_is_retuned_only_beyond_the_frequency_tolerance():
     dt = 0.04
     config = EstimatorConfig(time_step=dt, identification_window=8.0, frequency_tolerance=0.05)
