@@ -142,7 +142,7 @@ def _assert_every_sample_answered(recorded: dict, heard: dict, samples: int) -> 
 @pytest.mark.parametrize('mode, samples', [
     ('burst', 1000),
     ('lockstep', 300),
-    ('rate', 260),  # 20 Hz, 13 s: drift from sample 221 on
+    ('rate', 360),  # 20 Hz, 18 s: drift from sample ~280 on
     pytest.param('burst', 20000, marks=pytest.mark.slow),
 ])
 def test_every_sample_is_answered_once_in_order(runs, mode, samples):
@@ -365,7 +365,7 @@ def test_lost_samples_are_diagnosed_marked_and_fail_the_check(context, tmp_path)
 def test_soak_through_the_recording_node_counts_every_message(ros_domain_id, tmp_path, capsys):
     from cylinder_hydro.cli import main
 
-    assert main(['soak', '--steps', '400', '--reports', '2',
+    assert main(['soak', '--steps', '600', '--reports', '2',
                  '--record', str(tmp_path / 'soak.mcap')]) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     counted = re.search(r'/wave_elevation (\d+)/(\d+), /wave_force/first_order (\d+)/(\d+), '
@@ -374,6 +374,6 @@ def test_soak_through_the_recording_node_counts_every_message(ros_domain_id, tmp
     assert counted, last
     elevations, first, drift, lost = (tuple(map(int, counted.groups()[k:k + 2]))
                                       for k in range(0, 8, 2))
-    assert elevations == (400, 400) and lost == (0, 0)
+    assert elevations == (600, 600) and lost == (0, 0)
     assert first[0] == first[1] > 0  # a wrench for every sample whose estimate was ready
     assert drift[0] == drift[1] > 0

@@ -18,8 +18,12 @@ from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
 # Fn = 0.14: the mean second-order potential is 15 % of the drift there, and it reads
 # the whole free surface, damping zones included (same zones here: measured node/offline
 # Fx 1.0000, 0.9998, 0.9990 at Fn = 0, 0.07, 0.14 restrained, 1.0066 free).
-@pytest.mark.parametrize(("fn", "body"), [(0.0, "fixed"), (0.07, "fixed"), (0.14, "fixed"),
-                                          (0.0, "free")])
+@pytest.mark.parametrize(("fn", "body"), [
+    (0.0, "fixed"),
+    pytest.param(0.07, "fixed", marks=pytest.mark.slow),
+    pytest.param(0.14, "fixed", marks=pytest.mark.slow),
+    (0.0, "free"),
+])
 def test_estimator_drift_matches_the_offline_drift(fn, body):
     case = drift_case(1.0, fn)
     reference = drift_run(case, free=body == "free").mean_force

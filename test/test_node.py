@@ -148,13 +148,13 @@ def test_length_change_at_run_time_scales_the_force(context):
     node = _node(context, executor)
     probe = _Probe(context, executor)
     probe.connect()
-    probe.send(220)
+    probe.send(300)
     before = np.array([[m.wrench.force.x, m.wrench.force.z] for m in probe.first[-20:]])
     stamps_before = [_ns(m.header.stamp) for m in probe.first]
     assert node.set_parameters([Parameter('length', value=3.0)])[0].successful
     # The rebuilt estimator starts again from rest, on a new sample clock: fed the same
     # stream from its start, it gives 3 times the force.
-    probe.send(220)
+    probe.send(300)
     node.destroy_node()
     after = np.array([[m.wrench.force.x, m.wrench.force.z] for m in probe.first[-20:]])
     assert len(probe.first) == 2 * len(stamps_before) and len(before) == 20
@@ -171,7 +171,7 @@ def test_recording_holds_inputs_outputs_and_parameters(context, tmp_path):
     probe.connect()
     probe.current.publish(Float64(data=0.0))
     probe.spin_until(lambda: node._current == 0.0)
-    n = 250
+    n = 350
     probe.send(n)
     end = time.monotonic() + 0.5  # let the last drift message arrive too
     while time.monotonic() < end:

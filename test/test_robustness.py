@@ -34,7 +34,7 @@ from cylinder_hydro.ros.wave_load_node import WaveLoadNode  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 G, W, DT, A = 9.81, 3.0, 0.05, 0.1  # m/s^2, rad/s (U = 0: intrinsic = encounter), s, m
 LIMIT = math.pi * G / (7 * W**2)  # lambda / 14 = 2 pi g / w^2 / 14 (m), 0.49 m at 3 rad/s
-WARMUP = 200  # samples before a fault: past the identification and the model's ramp
+WARMUP = 300  # samples before a fault: past the first forecast fit and the model's ramp
 
 
 def _eta(n):
@@ -182,7 +182,7 @@ def test_elevation_beyond_breaking_is_held_with_an_error(rig, bad):
 def test_steady_wave_beyond_breaking_is_clamped_with_an_error(rig):
     r = rig()
     big = 1.3 * LIMIT  # every crest beyond lambda/14: held, and the fit clamped
-    r.send([big * math.cos(W * k * DT) for k in range(200)])
+    r.send([big * math.cos(W * k * DT) for k in range(WARMUP)])
     assert r.n_answered() == r.sent
     assert _all_finite(r)
     clamped = _reported(r, 'wave beyond breaking', ERROR)
@@ -284,14 +284,14 @@ def test_current_jump_is_taken_once_it_persists(rig):
 def test_node_survives_a_random_storm_of_bad_input(rig):
     rng = np.random.default_rng(8)
     r = rig()
-    r.warm_up(60)
+    r.warm_up()
     choices = [math.nan, math.inf, -math.inf, 1e300, -1e6, 5.0, 0.0]
-    for k in range(60, 200):
+    for k in range(WARMUP, WARMUP + 140):
         if rng.random() < 0.2:
             r.set_current(float(rng.choice([math.nan, -50.0, 0.05, 0.3, 2.0, 1e308])))
         value = _eta(k) if rng.random() < 0.6 else float(rng.choice(choices))
         r.send([value], dt=float(rng.choice([DT, DT, 0.0, 5.0])))
-    assert r.n_answered() == r.sent == 200
+    assert r.n_answered() == r.sent == WARMUP + 140
     assert _all_finite(r)
     assert _reported(r, 'elevation', ERROR) and _reported(r, 'current', ERROR)
 
