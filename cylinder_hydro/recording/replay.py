@@ -25,7 +25,10 @@ Clock. With ``clock``, a rosgraph_msgs/Clock message with a message's log time g
 ``/clock`` before it whenever that time has advanced, as ``ros2 bag play --clock-topics-all``
 does (and ``--clock`` at each message, not at a fixed rate): a node with
 ``use_sim_time`` then runs on the recording's time axis, and stamps its outputs with the
-recorded sample times. A recorded ``/clock`` channel is not replayed then.
+recorded sample times. DDS does not order messages across topics, so the message follows
+its clock after a pause of `CLOCK_LEAD` s (on loopback, many times a delivery), lest a
+subscriber take a sample before the clock of its time. A recorded ``/clock`` channel is
+not replayed then.
 
 Determinism. When a node's inputs are replayed, a ``current_speed`` message is sent
 only once the node has answered every elevation sample sent before it (its wrenches
@@ -78,6 +81,7 @@ MAX_AHEAD = 50
 within any keep-last depth of 100, so that a node waiting (e.g. for a model) delays the
 replay instead of losing samples."""
 _SETTLE_S = 0.25  # after matching: the other side's matching completes too
+CLOCK_LEAD = 0.002  # s between a /clock message and the message it precedes
 
 
 class ReplayError(RuntimeError):
@@ -360,6 +364,7 @@ def replay(
                 clock_ns = message.log_time_ns
                 clock_publisher.publish(Clock(clock=Time(
                     sec=clock_ns // 10**9, nanosec=clock_ns % 10**9)))
+                time.sleep(CLOCK_LEAD)
             publishers[message.topic].publish(message.data)
             published[message.topic] += 1
             if message.topic == elevation:
