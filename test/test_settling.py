@@ -11,6 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_frequency_domain import differences as changes
 
 from cylinder_hydro.cli import main
 from cylinder_hydro.coefficients import (
@@ -30,23 +31,6 @@ from cylinder_hydro.waves import tau
 
 PAPER_FN = (-0.035, 0.0, 0.035, 0.07, 0.105, 0.14)
 SETTLED = 0.003  # largest change between N and 3N periods
-
-
-def changes(a, b) -> dict[str, float]:
-    """Return the changes of A_ij, B_ij and F_i from run b to run a.
-
-    Relative to b's value for the diagonal terms and the (complex) exciting forces, to the
-    larger diagonal term for the couplings, which vanish at U = 0.
-    """
-    out = {}
-    for name, x, y in (("A", a.added_mass, b.added_mass), ("B", a.damping, b.damping)):
-        for i in range(2):
-            for j in range(2):
-                scale = abs(y[i, j]) if i == j else max(abs(y[0, 0]), abs(y[1, 1]))
-                out[f"{name}{2 * i + 1}{2 * j + 1}"] = abs(x[i, j] - y[i, j]) / scale
-    for i in range(2):
-        out[f"F{2 * i + 1}"] = abs(a.exciting[i] - b.exciting[i]) / abs(b.exciting[i])
-    return out
 
 
 def _n_and_3n(omega, fn):
