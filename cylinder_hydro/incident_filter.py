@@ -55,6 +55,9 @@ _TAPER = 0.5
 _STOP_WEIGHT = 0.1
 #: Ridge on the kernel taps, relative to the mean diagonal of the normal equations.
 _RIDGE = 1e-8
+#: Singular values of the kernels kept (:func:`factor_kernels`), relative to the largest:
+#: those below it are the design's rounding (they fall to 1e-14 past the first 40-60).
+KERNEL_RANK_RTOL = 1e-12
 
 
 def band(w_tune: float, current: float, g: float) -> tuple[float, float]:
@@ -143,6 +146,44 @@ def design_kernels(vectors: Callable[[np.ndarray, np.ndarray], np.ndarray], w_tu
     normal += _RIDGE * np.trace(normal) / n_taps * np.eye(n_taps)
     rhs = np.hstack([(H * weight).real, (H * weight).imag]) @ A_real  # (n_points, n_taps)
     return np.linalg.solve(normal, rhs.T).T
+
+
+@dataclass(frozen=True)
+class KernelFactors:
+    """Kernels K (n_points, n_taps) of :func:`design_kernels` as the product basis @ taps.
+
+    K is band-limited in both its indices (smooth in the point for a fixed lag, a
+    band-pass filter of about 2 B T degrees of freedom in the lag), so its numerical rank
+    is a few tens against its 150-200 taps and 1,000-1,200 points: ``factors @ window``
+    is K @ window in about a third of the operations and of the memory read per step.
+
+    Attributes
+    ----------
+    basis : np.ndarray of shape (n_points, rank)
+        Left singular vectors times the singular values (units of the field per m).
+    taps : np.ndarray of shape (rank, n_taps)
+        Right singular vectors (dimensionless), column i on eta[m - past + i].
+    """
+
+    basis: np.ndarray
+    taps: np.ndarray
+
+    def __matmul__(self, window: np.ndarray) -> np.ndarray:
+        """K @ window: the fields (n_points,) of an elevation window (m) of n_taps samples."""
+        return self.basis @ (self.taps @ window)
+
+
+def factor_kernels(kernels: np.ndarray, rtol: float = KERNEL_RANK_RTOL) -> KernelFactors:
+    """Return :class:`KernelFactors` of ``kernels`` to their singular values above ``rtol``.
+
+    The singular values left out are below ``rtol`` times the largest, so the fields of
+    any window change by less than that fraction of the largest response: far below the
+    design's own error against the exact transfer (0.5 %, :func:`kernel_span`).
+    """
+    U, s, Vt = np.linalg.svd(kernels, full_matrices=False)
+    rank = max(1, int(np.count_nonzero(s > rtol * s[0])))
+    return KernelFactors(np.ascontiguousarray(U[:, :rank] * s[:rank]),
+                         np.ascontiguousarray(Vt[:rank]))
 
 
 def response(kernels: np.ndarray, w: np.ndarray, dt: float, past: int) -> np.ndarray:
@@ -451,15 +492,33 @@ class ElevationWindow:
         if missing > 0 and self._new is None:
             return None
         if missing > 0:
-            out[past + 1 + known:] = 0.0
-            P = self._blend()
-            taps = P.matrix.shape[1]
-            recent = self._buffer[self._end - taps:self._end][::-1]
-            # Rows of P for offsets -(back - 1) .. horizon from the newest sample, which
-            # is at index past + known of the window.
+            # The newest sample is at index past + known of the window; during a
+            # cross-fade the old and the new predictor's estimates are mixed, which is the
+            # mixed predictor's estimate (it is linear) without forming that matrix.
             newest = past + known
-            first = max(0, newest - (P.back - 1))
-            last = min(len(out), newest + P.horizon + 1)
-            rows = np.arange(first, last) - newest + P.back - 1
-            out[first:last] = P.matrix[rows] @ recent
+            new, old, b = self._new, self._old, self._fading / self.fade
+            mixed = ((new, b), (old, 1.0 - b)) if old is not None and b < 1.0 \
+                else ((new, 1.0),)
+            back = max(P.back for P, _ in mixed)
+            out[max(0, newest - (back - 1)):] = 0.0
+            for P, weight in mixed:
+                self._add_estimates(P, weight, out, newest)
         return out
+
+    def _add_estimates(self, P: Predictor, weight: float, out: np.ndarray,
+                       newest: int) -> None:
+        """Add ``weight`` times P's estimates (m) to ``out``, whose newest sample is at ``newest``.
+
+        Rows of P for offsets -(back - 1) .. horizon from the newest sample, those that
+        fall in the window.
+        """
+        taps = P.matrix.shape[1]
+        # Contiguous, newest first: a reversed view would keep the product off BLAS.
+        recent = self._buffer[self._end - taps:self._end][::-1].copy()
+        first = max(0, newest - (P.back - 1))
+        last = min(len(out), newest + P.horizon + 1)
+        row = P.back - 1 - newest
+        estimates = P.matrix[first + row:last + row] @ recent
+        if weight != 1.0:
+            estimates *= weight
+        out[first:last] += estimates

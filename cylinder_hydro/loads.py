@@ -90,6 +90,7 @@ from .incident_filter import (
     ElevationWindow,
     band,
     design_kernels,
+    factor_kernels,
     fit_predictor,
     kernel_span,
     minimum_fit_samples,
@@ -426,7 +427,8 @@ class _IncidentParts:
     The incident terms of the model (forcing on all panels, pressure at the hull points)
     and of the second-order force (its incident fields) are one stacked kernel matrix on
     the elevation window (:mod:`cylinder_hydro.incident_filter`), ``span`` samples on each
-    side of the sample stepped; ``band_top`` (rad/s) is the top of its pass band.
+    side of the sample stepped, held as its low-rank factors (``KernelFactors``);
+    ``band_top`` (rad/s) is the top of its pass band.
     Designing them takes a good part of a second, so they are never made on the stepping
     path.
     """
@@ -444,7 +446,7 @@ class _IncidentParts:
         def vectors(k, w):
             return np.vstack([model.incident_vectors(k, w), second_order.incident_vectors(k, w)])
 
-        self.kernels = np.ascontiguousarray(design_kernels(
+        self.kernels = factor_kernels(design_kernels(
             vectors, w_tune, spec.current, spec.g, spec.fs_condition, spec.dt,
             self.span, self.span))
 

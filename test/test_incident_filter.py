@@ -8,12 +8,14 @@ import pytest
 from cylinder_hydro import wave_signals as ws
 from cylinder_hydro.geometry import Hull
 from cylinder_hydro.incident_filter import (
+    KERNEL_RANK_RTOL,
     PREDICTOR_SPREAD,
     PREDICTOR_WINDOW,
     ElevationWindow,
     Predictor,
     band,
     design_kernels,
+    factor_kernels,
     fit_predictor,
     kernel_span,
     response,
@@ -45,6 +47,27 @@ def test_kernels_reproduce_the_froude_krylov_force_in_the_band(model):
     fs[model.fs_rows] = True
     assert np.max(np.abs(exact[fs])) < 1e-9 * np.max(np.abs(exact))
     assert np.max(np.abs(K[fs])) < 1e-9 * np.max(np.abs(K))
+
+
+def test_kernel_factors_are_the_kernels_to_their_rank_tolerance(model):
+    span = kernel_span(W_TUNE, 0.0, 1.0, G, DT)
+    K = design_kernels(model.incident_vectors, W_TUNE, 0.0, G, "second-order", DT, span, span)
+    factors = factor_kernels(K)
+    rank = factors.taps.shape[0]
+    assert factors.basis.shape == (K.shape[0], rank) and factors.taps.shape[1] == K.shape[1]
+    # Band-limited in lag and in point: a few tens of taps' worth, not all of them.
+    assert rank < K.shape[1] / 2, rank
+    largest = np.linalg.norm(K, 2)
+    assert np.linalg.norm(factors.basis @ factors.taps - K, 2) <= 2 * KERNEL_RANK_RTOL * largest
+    # Applied to a window: the same fields as the dense kernels.
+    window = np.random.default_rng(3).standard_normal(K.shape[1])
+    np.testing.assert_allclose(factors @ window, K @ window,
+                               atol=2 * KERNEL_RANK_RTOL * largest * np.linalg.norm(window))
+    # A coarser tolerance keeps fewer singular values, and errs by about that tolerance.
+    coarse = factor_kernels(K, rtol=1e-4)
+    assert coarse.taps.shape[0] < rank
+    error = np.linalg.norm(coarse.basis @ coarse.taps - K, 2) / largest
+    assert 1e-6 < error <= 1e-4, error
 
 
 def test_band_stays_below_the_tau_limit_in_current():
@@ -149,3 +172,28 @@ def test_new_predictor_is_cross_faded_in():
     estimates = np.array(estimates)  # 60 from 60 taps of 1, faded in over 20 samples
     np.testing.assert_allclose(np.diff(estimates, axis=0)[:19], 60.0 / 20, rtol=1e-12)
     np.testing.assert_allclose(estimates[-1], 60.0, rtol=1e-12)
+
+
+def test_cross_faded_window_is_the_mixed_predictors_estimate():
+    # Two predictors of different reach (back, horizon, taps) on a varying record: during
+    # the fade the window is what the mixed predictor matrix (`predictor`) estimates.
+    rng = np.random.default_rng(5)
+    window = ElevationWindow(latency=2, capacity=400, fade=20)
+    for value in rng.standard_normal(300):
+        window.push(value)
+    window.set_predictor(Predictor(rng.standard_normal((8 + 6, 50)), 8, np.zeros(14)))
+    for value in rng.standard_normal(25):
+        window.push(value)
+    window.set_predictor(Predictor(rng.standard_normal((12 + 9, 70)), 12, np.zeros(21)))
+    past, future = 15, 8
+    for value in rng.standard_normal(22):
+        window.push(value)
+        P = window.predictor
+        recent = window.history(P.matrix.shape[1])[::-1]
+        estimates = P.matrix @ recent  # offsets -(back - 1) .. horizon from the newest
+        newest = past + window.latency  # index of the newest sample in the window
+        expected = np.concatenate([
+            window.history(past + window.latency + 1)[:newest - (P.back - 1)],
+            estimates[:future - window.latency + P.back]])
+        np.testing.assert_allclose(window.window(past, future), expected, rtol=1e-12,
+                                   atol=1e-12 * np.max(np.abs(expected)))

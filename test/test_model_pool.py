@@ -150,7 +150,9 @@ def test_the_estimator_builds_in_another_process_the_same_model_to_the_bit():
     for name in ('folded', '_ring'):
         assert np.array_equal(getattr(remote.model.stepper, name),
                               getattr(local.model.stepper, name))
-    assert np.array_equal(remote.incident.kernels, local.incident.kernels)
+    for name in ('basis', 'taps'):
+        assert np.array_equal(getattr(remote.incident.kernels, name),
+                              getattr(local.incident.kernels, name))
     for name in ('response_phi', 'force', 'restoring'):
         assert np.array_equal(getattr(remote.coupling, name), getattr(local.coupling, name))
     # Stepped alike: the same forces, first and second order, to the last bit.
