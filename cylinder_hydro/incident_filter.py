@@ -13,7 +13,8 @@ number and intrinsic frequency of the wave seen at w in the model's current.  So
 field is value_p[m] = sum_j h_p[j] eta[m - j]: one kernel per point, designed once per
 model (:func:`design_kernels`, least squares in frequency over the band the model
 resolves, a taper to zero outside it), and a step is one matrix-vector product on a
-window of the elevation history.  Nothing in it is refitted: a new identification of
+window of the elevation history (through the matrix's low-rank factors,
+:func:`factor_kernels`).  Nothing in it is refitted: a new identification of
 the wave or a retuned model never puts a jump into the forcing, and any sea in the
 band, regular, chirped or irregular, is represented alike.
 

@@ -53,12 +53,12 @@ import statistics
 import sys
 from collections import deque
 
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.time import Time
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, UInt64
 from threadpoolctl import threadpool_limits
@@ -83,6 +83,12 @@ _LOST = "elevation samples lost"  # the ERROR diagnostic of a sequence gap
 
 DECLARED = tuple(WAVE_LOAD_NODE)
 ESTIMATOR_PARAMETERS = tuple(n for n in DECLARED if n in ESTIMATOR)
+
+
+def _stamp(ns: int) -> TimeMsg:
+    """Return the stamp of the time ``ns`` >= 0 (ns), as rclpy's Time(ns).to_msg() does."""
+    sec, nanosec = divmod(ns, 1_000_000_000)
+    return TimeMsg(sec=sec, nanosec=nanosec)
 
 
 def _wrench(msg: WrenchStamped, stamp, frame_id: str, force) -> WrenchStamped:
@@ -237,8 +243,10 @@ class WaveLoadNode(Node):
         self._recorder.write_parameters(self._parameter_values())
         self.get_logger().info(f"recording to {self._recorder.mcap_path}")
 
-    def _record(self, topic: str, msg, log_ns: int, publish_ns: int) -> None:
+    def _record(self, endpoint, msg, log_ns: int, publish_ns: int) -> None:
+        """Write ``msg`` to the recording, if any, on ``endpoint``'s topic (or a topic name)."""
         if self._recorder is not None:
+            topic = endpoint if isinstance(endpoint, str) else endpoint.topic_name
             self._recorder.write(topic, msg, max(0, log_ns), max(0, publish_ns))
 
     # -- callbacks --------------------------------------------------------------------
@@ -247,7 +255,7 @@ class WaveLoadNode(Node):
         self._current = msg.data
         now = self.get_clock().now().nanoseconds
         # Logged at the time of the sample it applies to, the next one.
-        self._record(self._sub_current.topic_name, msg, self._time_base.next_ns(now), now)
+        self._record(self._sub_current, msg, self._time_base.next_ns(now), now)
 
     def _on_sample(self, msg: Float64, info: dict) -> None:
         # A sample's input and outputs reach the recording together: a killed node leaves
@@ -262,8 +270,9 @@ class WaveLoadNode(Node):
         now = self.get_clock().now().nanoseconds
         t = self._time_base.receive(now)
         notes = self._sequence_notes(info.get("publication_sequence_number"), t, now)
-        self._record(topics.CLOCK, Clock(clock=Time(nanoseconds=t).to_msg()), t, now)
-        self._record(self._sub_eta.topic_name, msg, t, now)
+        if self._recorder is not None:  # a message built only to be recorded
+            self._record(topics.CLOCK, Clock(clock=_stamp(t)), t, now)
+        self._record(self._sub_eta, msg, t, now)
         try:
             out = self.estimator.step(msg.data, self._current, received=now * 1e-9)
         except Exception as error:  # a bug: keep the node up, publish no number, say so
@@ -284,16 +293,16 @@ class WaveLoadNode(Node):
         m = round(out.time / self.estimator.config.time_step)
         if m >= 0:
             t = self._time_base.time_ns(m)
-        stamp = Time(nanoseconds=t).to_msg()
+        stamp = _stamp(t)
         ready = out.diagnostics.ready
         if ready:
             first = _wrench(self._msg_first, stamp, self.frame_id, out.first_order)
             self._pub_first.publish(first)
-            self._record(self._pub_first.topic_name, first, t, now)
+            self._record(self._pub_first, first, t, now)
         if out.drift is not None:
             drift = _wrench(self._msg_drift, stamp, self.frame_id, out.drift)
             self._pub_drift.publish(drift)
-            self._record(self._pub_drift.topic_name, drift, t, now)
+            self._record(self._pub_drift, drift, t, now)
         if ready and out.motion is not None and self._pub_pose is not None:
             pose, twist = self._msg_pose, self._msg_twist
             pose.header.stamp, pose.header.frame_id = stamp, self.frame_id
@@ -304,13 +313,13 @@ class WaveLoadNode(Node):
             twist.twist.linear.z = float(out.motion.velocity[1])
             self._pub_pose.publish(pose)
             self._pub_twist.publish(twist)
-            self._record(self._pub_pose.topic_name, pose, t, now)
-            self._record(self._pub_twist.topic_name, twist, t, now)
+            self._record(self._pub_pose, pose, t, now)
+            self._record(self._pub_twist, twist, t, now)
         if (notes or not ready or out.diagnostics.warnings
                 or self.samples % self._diagnostics_every == 1):
             diag = self._diagnostics(out, stamp, notes)
             self._pub_diag.publish(diag)
-            self._record(self._pub_diag.topic_name, diag, t, now)
+            self._record(self._pub_diag, diag, t, now)
 
     def _sequence_notes(self, sequence: int | None, t: int, now: int) -> list[str]:
         """Check a sample's publication sequence number; mark a loss in the recording.
@@ -338,9 +347,9 @@ class WaveLoadNode(Node):
                                   hardware_id=self.get_fully_qualified_name(),
                                   values=[KeyValue(key="first_order", value="withheld")])
         diag = DiagnosticArray(status=[status])
-        diag.header.stamp = Time(nanoseconds=t).to_msg()
+        diag.header.stamp = _stamp(t)
         self._pub_diag.publish(diag)
-        self._record(self._pub_diag.topic_name, diag, t, now)
+        self._record(self._pub_diag, diag, t, now)
 
     def _diagnostics(self, out: StepOutput, stamp, notes: list[str]) -> DiagnosticArray:
         d = out.diagnostics
