@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from cylinder_hydro import loads
-from cylinder_hydro.loads import EstimatorConfig, build_model
+from cylinder_hydro.loads import EstimatorConfig
 from cylinder_hydro.model_pool import ModelPool, model_worker
+from cylinder_hydro.model_slot import ModelSlot, build_model
 
 W = 2.0  # tuning frequency (rad/s): a period of pi s
 
@@ -155,7 +155,7 @@ def test_the_estimator_builds_in_another_process_the_same_model_to_the_bit():
         assert np.array_equal(getattr(remote.coupling, name), getattr(local.coupling, name))
     # Stepped alike: the same forces, first and second order, to the last bit.
     eta = 0.1 * np.sin(3.13 * 0.05 * np.arange(400))
-    slots = [loads._Slot(key, b, 4.0) for b in (remote, local)]
+    slots = [ModelSlot(key, b, 4.0) for b in (remote, local)]
     span = slots[0].span
     for n in range(2 * span + 1, 2 * span + 61):
         window = eta[n - 2 * span - 1:n]

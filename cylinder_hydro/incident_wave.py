@@ -1,0 +1,224 @@
+"""The incident wave of the per-sample path: its identification and the forecast elevation.
+
+Two owners, each with its worker thread:
+
+- :class:`WaveIdentifier` identifies the wave from the elevation stream: a regular wave
+  (amplitude, encounter frequency, phase) by
+  :class:`~cylinder_hydro.wave_analysis.RegularWaveEstimator` when ``max_components`` is 1,
+  a sum of tones by :func:`~cylinder_hydro.wave_analysis.decompose_window` otherwise (in
+  the worker); its peak frequency tunes the models.
+- :class:`ElevationForecast` holds the elevation window the models' incident kernels read
+  (:class:`~cylinder_hydro.incident_filter.ElevationWindow`) and refits its predictor of
+  the samples not yet received in the worker, every identification interval.
+
+A worker's result asked for at sample n is used from sample n + ``delay_steps`` on, waited
+for there if it is not done (:mod:`cylinder_hydro.loads`, Reproducibility).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import numpy as np
+
+from .incident_filter import (
+    PREDICTOR_SPREAD,
+    PREDICTOR_WINDOW,
+    ElevationWindow,
+    band,
+    fit_predictor,
+    kernel_span,
+    minimum_fit_samples,
+)
+from .wave_analysis import RegularWaveEstimator, SpectralComponent, SpectralFit, decompose_window
+
+_COMPONENT_FLOOR = 0.01  # tones below this share of the largest are fitting noise
+_POOR_FIT = 0.3  # rms residual / amplitude above which the regular fit is reported poor
+
+
+class WaveIdentifier:
+    """The tones of the incident wave, identified from the elevation stream.
+
+    Parameters
+    ----------
+    config : EstimatorConfig
+        The estimator's settings (time step, wave frequency, identification window and
+        interval, ``max_components``).
+    delay_steps : int
+        Samples a spectral decomposition waits before use.
+    """
+
+    def __init__(self, config, delay_steps: int):
+        self.config = config
+        dt = config.time_step
+        w = config.wave_frequency
+        self._delay_steps = delay_steps
+        self._fitter = ThreadPoolExecutor(1, thread_name_prefix="wave-load-fit")
+        self._fit_job: Future | None = None  # the spectral decomposition in its worker
+        self._fit_ready_at = 0
+        if config.max_components == 1:
+            self._regular = RegularWaveEstimator(
+                dt, config.identification_window, frequency=w if w > 0 else None,
+                update_every=max(1, round(config.identification_interval / dt)),
+            )
+        else:
+            self._regular = None
+            self._samples: deque[float] = deque(maxlen=round(config.identification_window / dt))
+            self._fit_every = max(1, self._samples.maxlen // 4)
+            self._spectral: SpectralFit | None = None
+        self._tones: tuple[SpectralComponent, ...] = ()
+        self._tones_fit = None
+
+    def identify(self, eta: float, n: int, warnings: list[str]) -> tuple[SpectralComponent, ...]:
+        """Push sample n, elevation eta (m); return the tones of the latest fit (or none)."""
+        if self._regular is not None:
+            self._regular.push(eta)
+            fit = self._regular.fit
+            if fit is None or not self._regular.ready:
+                return ()
+            if fit.quality > _POOR_FIT:
+                warnings.append(
+                    f"regular-wave fit is poor (rms residual / amplitude = {fit.quality:.2f})"
+                )
+            if fit is not self._tones_fit:
+                self._tones_fit = fit
+                self._tones = (SpectralComponent(fit.frequency, fit.amplitude, fit.phase),)
+            return self._tones
+        samples = self._samples
+        samples.append(eta)
+        received = n + 1  # samples received, this one included
+        if len(samples) == samples.maxlen and (received - samples.maxlen) % self._fit_every == 0:
+            if self._fit_job is None:
+                t_first = (received - samples.maxlen) * self.config.time_step
+                self._fit_job = self._fitter.submit(
+                    decompose_window, np.array(samples), self.config.time_step, t_first,
+                    self.config.max_components,
+                )
+                self._fit_ready_at = n + self._delay_steps
+            else:
+                warnings.append("spectral decomposition still running: update skipped")
+        job = self._fit_job
+        if job is not None and n >= self._fit_ready_at:
+            self._fit_job = None  # job.result() waits for it if it is not done
+            try:
+                self._spectral = job.result()
+            except ValueError as error:
+                warnings.append(f"spectral decomposition failed: {error}")
+        fit = self._spectral
+        if fit is None:
+            return ()
+        if fit is not self._tones_fit:
+            self._tones_fit = fit
+            largest = max((c.amplitude for c in fit.components), default=0.0)
+            self._tones = tuple(
+                c
+                for c in fit.components
+                if c.amplitude >= _COMPONENT_FLOOR * largest and c.amplitude > 0
+                and c.frequency > 0
+            )
+        return self._tones
+
+    def peak_frequency(self, tones: tuple[SpectralComponent, ...]) -> float | None:
+        """Return the tuning frequency (rad/s): the given one, else the largest tone's."""
+        if self.config.wave_frequency > 0:
+            return float(self.config.wave_frequency)
+        if not tones:
+            return None
+        return max(tones, key=lambda c: c.amplitude).frequency
+
+    def due(self, n: int) -> Future | None:
+        """Return the decomposition to be taken at sample n, if any."""
+        job = self._fit_job
+        return job if job is not None and n >= self._fit_ready_at else None
+
+    def close(self) -> None:
+        """Stop the worker thread; a pending decomposition is dropped."""
+        self._fitter.shutdown(wait=False, cancel_futures=True)
+
+
+class ElevationForecast:
+    """The elevation window the incident kernels read and its predictor's refits.
+
+    The predictor's horizon is the kernels' future span (of the models stepped, else of
+    the peak) less the latency; none is needed when the latency covers it.
+
+    Parameters
+    ----------
+    config : EstimatorConfig
+        The estimator's settings (time step, radius, gravity, latency, identification
+        interval).
+    delay_steps : int
+        Samples a predictor fit waits before use.
+    w_longest : float
+        Encounter frequency (rad/s) of the longest wave the identification can report.
+
+    Attributes
+    ----------
+    window : ElevationWindow
+        The elevation history (m), the latency's samples and the predicted ones.
+    latency_steps : int
+        Samples the output lags the stream, round(latency / time_step).
+    """
+
+    def __init__(self, config, delay_steps: int, w_longest: float):
+        self.config = config
+        dt = config.time_step
+        self._delay_steps = delay_steps
+        self._w_longest = w_longest
+        self.latency_steps = round(config.latency / dt)
+        self._predict_every = max(1, round(config.identification_interval / dt))
+        self._predict_history = round(PREDICTOR_WINDOW / dt)
+        longest = kernel_span(w_longest, 0.0, config.radius, config.gravity, dt)
+        self.window = ElevationWindow(
+            self.latency_steps, self._predict_history + self.latency_steps + 2 * longest,
+            self._predict_every)
+        self._predictor = ThreadPoolExecutor(1, thread_name_prefix="wave-load-predictor")
+        self._predictor_job: Future | None = None
+        self._predictor_ready_at = 0
+
+    def update(self, n: int, w_peak: float | None, current: float, spans: list[int],
+               warnings: list[str]) -> None:
+        """Refit the predictor every identification interval, at sample n, in the worker.
+
+        ``spans`` are the kernel spans (samples) of the models stepped, ``w_peak`` the
+        peak frequency (rad/s) or None, ``current`` the valid measured current (m/s).
+        """
+        cfg = self.config
+        if not spans and w_peak is not None:
+            spans = [kernel_span(w_peak, current, cfg.radius, cfg.gravity, cfg.time_step)]
+        horizon = max(spans, default=0) - self.latency_steps
+        self._take(n, warnings)
+        received = n + 1
+        first = not self.window.predicting  # the first fit at once: forcing waits for it
+        w = w_peak or self._w_longest
+        w_top = band(w, current, cfg.gravity)[1]  # the kernels' taper end
+        if horizon > 0 and (first or received % self._predict_every == 0) \
+                and received >= minimum_fit_samples(horizon, cfg.time_step, w_top):
+            if self._predictor_job is None:
+                self._predictor_job = self._predictor.submit(
+                    fit_predictor, self.window.history(self._predict_history), horizon,
+                    cfg.time_step, PREDICTOR_SPREAD * w, w_top)
+                self._predictor_ready_at = n + self._delay_steps
+            elif not first:
+                warnings.append("elevation predictor fit still running: update skipped")
+        self._take(n, warnings)
+
+    def _take(self, n: int, warnings: list[str]) -> None:
+        """Hand a predictor fit due at sample n to the elevation window."""
+        job = self.due(n)
+        if job is not None:
+            self._predictor_job = None  # job.result() waits for it if it is not done
+            try:
+                self.window.set_predictor(job.result())
+            except ValueError as error:
+                warnings.append(f"elevation predictor fit failed: {error}")
+
+    def due(self, n: int) -> Future | None:
+        """Return the predictor fit to be taken at sample n, if any."""
+        job = self._predictor_job
+        return job if job is not None and n >= self._predictor_ready_at else None
+
+    def close(self) -> None:
+        """Stop the worker thread; a pending fit is dropped."""
+        self._predictor.shutdown(wait=False, cancel_futures=True)

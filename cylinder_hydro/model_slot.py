@@ -1,0 +1,275 @@
+"""The models in use on the per-sample path: their build, their slots and the blend.
+
+A model is built for a key (U m/s, w rad/s) in the model worker (:func:`build_model`,
+:mod:`cylinder_hydro.model_pool`): the assembled and factorised
+:class:`~cylinder_hydro.model.TimeDomainModel`, its incident kernels and second-order
+force (:class:`IncidentParts`) and a free body's coupling. A :class:`ModelSlot` is one
+model being stepped: its own state, the ramp of the wave from rest, the forcing, the
+first- and second-order forces and a free body's motion. :func:`step_models` steps the
+pool's active and pending slots at a sample and blends the pending one's outputs in over
+its blend (:meth:`~cylinder_hydro.model_pool.ModelPool.blend_weight`).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .body_motion import START_PERIODS, BodyMotion, DirectCoupling, start_weight
+from .coefficients import ramp
+from .incident_filter import ElevationWindow, band, design_kernels, kernel_span
+from .model import ModelSpec, TimeDomainModel
+from .model_pool import ModelPool
+from .second_order import SecondOrderForce
+
+ZERO = np.zeros(2)  # the force and motion before any model; never written to
+ZERO.flags.writeable = False
+
+
+class IncidentParts:
+    """A model's incident kernels and second-order force, built with it in the worker.
+
+    The incident terms of the model (forcing on all panels, pressure at the hull points)
+    and of the second-order force (its incident fields) are one stacked kernel matrix on
+    the elevation window (:mod:`cylinder_hydro.incident_filter`), ``span`` samples on each
+    side of the sample stepped; ``band_top`` (rad/s) is the top of its pass band.
+    Designing them takes a good part of a second, so they are never made on the stepping
+    path.
+    """
+
+    def __init__(self, model: TimeDomainModel):
+        spec = model.spec
+        w_tune = spec.omega_e
+        self.second_order = SecondOrderForce(model)
+        self.span = kernel_span(w_tune, spec.current, spec.hull.radius, spec.g, spec.dt)
+        self.band_top = band(w_tune, spec.current, spec.g)[0]
+        n, n_hull = model.grid.size, len(model.pressure.points)
+        self.parts = (n, n + n_hull)
+        second_order = self.second_order
+
+        def vectors(k, w):
+            return np.vstack([model.incident_vectors(k, w), second_order.incident_vectors(k, w)])
+
+        self.kernels = np.ascontiguousarray(design_kernels(
+            vectors, w_tune, spec.current, spec.g, spec.fs_condition, spec.dt,
+            self.span, self.span))
+
+
+@dataclass(frozen=True)
+class BuiltModel:
+    """What the worker builds for a model key; never stepped itself (slots copy its state).
+
+    Attributes
+    ----------
+    model : TimeDomainModel
+        Assembled and factorised.
+    coupling : DirectCoupling or None
+        The free body's coupling to ``model`` (free body), else None.
+    incident : IncidentParts
+        Its incident kernels and second-order force, built on ``model``.
+    seconds : float
+        Wall time of the build in the worker (s).
+    """
+
+    model: TimeDomainModel
+    coupling: DirectCoupling | None
+    incident: IncidentParts
+    seconds: float
+
+
+def _spec(config, key: tuple[float, float]) -> ModelSpec:
+    return ModelSpec(
+        **config.physics.fields(), current=key[0], omega_e=key[1], dt=config.time_step,
+        fs_condition=config.fs_condition, grid=config.grid, damping_zone=config.damping_zone,
+    )
+
+
+def build_model(config, key: tuple[float, float]) -> BuiltModel:
+    """Assemble the model of ``key`` (U m/s, w rad/s), its incident parts, a free body's coupling.
+
+    ``config`` is the estimator's :class:`~cylinder_hydro.loads.EstimatorConfig`. Run in
+    the model worker process (:func:`~cylinder_hydro.model_pool.model_worker`): all of it
+    takes a good part of a second.
+    """
+    start = time.perf_counter()
+    model = TimeDomainModel(_spec(config, key))
+    coupling = DirectCoupling(model) if config.body == "free" else None
+    incident = IncidentParts(model)
+    return BuiltModel(model, coupling, incident, time.perf_counter() - start)
+
+
+def _own_state(model: TimeDomainModel) -> TimeDomainModel:
+    """Return a copy of ``model`` sharing its matrices and D1 factors, with its own state."""
+    mine = copy.copy(model)
+    mine.stepper = copy.copy(model.stepper)
+    mine.stepper.reset()  # new state arrays, shared factors
+    return mine
+
+
+class ModelSlot:
+    """One model being stepped: its kernels, ramp, forcing buffer, second-order force, motion.
+
+    Made from a `BuiltModel` on the stepping thread at the sample a model is taken into
+    use: the slot copies only state (a few arrays of the panel count), so this costs well
+    below a sample period (`cylinder-hydro bench`, node switch).
+
+    A free body moves with the model's field (:class:`~cylinder_hydro.body_motion.BodyMotion`):
+    each step the motion is solved with the force and the state corrected by its
+    radiation, so the one model's potential is incident + diffracted + radiated.
+    The incident field comes from the model's :class:`IncidentParts`.
+
+    Parameters
+    ----------
+    key : tuple of float
+        The model's (U m/s, w rad/s).
+    built : BuiltModel
+        The model built for ``key``.
+    ramp_s : float
+        Time (s) over which the wave is ramped in from rest.
+    """
+
+    def __init__(self, key, built: BuiltModel, ramp_s: float):
+        self.key = key
+        self.model = model = _own_state(built.model)
+        self.ramp_s = ramp_s
+        self.steps = 0
+        self.forced_steps = 0  # steps with the incident wave, the ramp's clock
+        self.forcing = np.zeros(model.grid.size)
+        self.body = None if built.coupling is None else BodyMotion(built.coupling)
+        incident = built.incident
+        self.second_order = incident.second_order.bound_to(model)
+        self.X, self.X_dot = np.zeros(2), np.zeros(2)
+        # The start centring's clock (s from the first model's ramp end) and fade (s):
+        # a body following another takes both, so a hand-over never cuts it short.
+        self.start_clock = -ramp_s
+        self.start_fade = START_PERIODS * 2 * math.pi / model.spec.omega_e
+        self.span, self.band_top = incident.span, incident.band_top
+        self.kernels, self._parts = incident.kernels, incident.parts
+
+    def step(self, window: np.ndarray | None, leader: ModelSlot | None = None):
+        """Advance one step; return (F1 (2,) N/m, F2 (2,) N/m or None).
+
+        ``window`` holds the elevation (m) ``span`` samples on each side of the sample
+        stepped, or is None before there is one (the model then steps unforced). F1 is
+        the linear force of the unsteady potential on the body: the exciting force of
+        the restrained body, and for a free body the force of the coupled field
+        (exciting plus radiation by the motion). A free body given a ``leader`` slot
+        (already stepped to this sample) follows its motion, ramped in with the wave.
+        """
+        model = self.model
+        self.forcing[:] = 0.0
+        self.steps += 1
+        if window is None:
+            model.step(self.forcing)  # from rest, unforced: the body stays at rest
+            return np.zeros(2), None
+        # As in diffraction_run, the k-th forced step has the ramp at k dt.
+        self.forced_steps += 1
+        age = self.age
+        gain = 1.0 if age >= self.ramp_s else float(ramp(age, self.ramp_s)[0])
+        values = self.kernels @ window
+        if gain != 1.0:
+            values *= gain
+        n, m = self._parts
+        self.forcing += values[:n]
+        incident_p = values[n:m]
+        p = model.step(self.forcing) + incident_p
+        force = model.pressure.integrate(p)
+        if self.body is not None:
+            follow = None if leader is None or leader.body is None else leader.body
+            if follow is None:
+                self.start_clock += model.spec.dt
+            else:
+                self.start_clock, self.start_fade = leader.start_clock, leader.start_fade
+            start = start_weight(self.start_clock / self.start_fade)
+            force = self.body.step(model, force, follow, gain, start)
+            self.X, self.X_dot = self.body.position, self.body.velocity
+        second = self.second_order.instantaneous(values[m:], 0.0, self.X, self.X_dot)
+        return force, second
+
+    @property
+    def age(self) -> float:
+        """Time (s) this model has been forced by the wave: forced steps x dt."""
+        return self.forced_steps * self.model.spec.dt
+
+    @property
+    def ramped(self) -> bool:
+        """Whether the ramp is over."""
+        return self.age >= self.ramp_s
+
+
+def make_slot(ramp_periods: float, key: tuple[float, float], built: BuiltModel) -> ModelSlot:
+    """Take a built model into use, its wave ramped in over ``ramp_periods`` periods of key[1]."""
+    return ModelSlot(key, built, ramp_periods * 2 * math.pi / key[1])
+
+
+class ModelsStep(NamedTuple):
+    """The models' outputs at one sample, the pending model blended in (N/m, m, m/s).
+
+    ``force`` and ``second`` are the first- and second-order forces per metre (``second``
+    None without one), ``X`` and ``X_dot`` the free body's motion (zero for a fixed one);
+    ``key`` is the (U, w) of the model output (nan, 0 without one), ``ready`` whether the
+    active model is forced past its ramp, ``age`` the forced time (s) of the model output;
+    ``band_top`` (rad/s) is the pass band's top of the active model stepped, None without.
+    """
+
+    force: np.ndarray
+    second: np.ndarray | None
+    X: np.ndarray
+    X_dot: np.ndarray
+    key: tuple[float, float]
+    ready: bool
+    age: float
+    band_top: float | None
+
+
+_NO_MODEL = (math.nan, 0.0)  # the (U, w) without a model
+
+
+def model_spans(pool: ModelPool) -> list[int]:
+    """Return the kernel spans (samples on each side) of the pool's active and pending slots."""
+    return [s.span for s in (pool.active, pool.pending) if s is not None]
+
+
+def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
+    """Step the pool's active and pending slots by one sample; blend the pending one in.
+
+    Each slot reads its own span of the elevation window. A free body that is pending
+    follows the active one's motion until it is blended in; at the end of its blend the
+    pending slot is promoted.
+    """
+    force, second, key, ready, age, band_top = ZERO, None, _NO_MODEL, False, 0.0, None
+    X, X_dot = ZERO, ZERO
+    active, pending = pool.active, pool.pending
+    span = max(model_spans(pool), default=0)
+    window = elevation.window(span, span) if span else None
+    if active is not None:
+        own = None if window is None else window[span - active.span:span + active.span + 1]
+        band_top = active.band_top
+        force, second = active.step(own)
+        key = active.key
+        ready, age = own is not None and active.ramped, active.age
+        X, X_dot = active.X, active.X_dot
+    if pending is not None:
+        own = None if window is None else window[span - pending.span:span + pending.span + 1]
+        # A free body follows the output's motion until it is blended in.
+        leader = active if active is not None and pool.blend_weight(pending) == 0.0 \
+            else None
+        f_new, s_new = pending.step(own, leader)
+        weight = pool.blend_weight(pending)
+        if weight > 0.0:
+            force = (1.0 - weight) * force + weight * f_new
+            X = (1.0 - weight) * X + weight * pending.X
+            X_dot = (1.0 - weight) * X_dot + weight * pending.X_dot
+            if second is not None and s_new is not None:
+                second = (1.0 - weight) * second + weight * s_new
+        if weight >= 1.0:
+            pool.promote()
+            key = pending.key
+            age = pending.age
+    return ModelsStep(force, second, X, X_dot, key, ready, age, band_top)
+
