@@ -2,16 +2,18 @@
 
 - The six-frequency set at U = 0 (nu R = w^2 R / g = 0.25 to 2.0): the wall time of a
   whole ``cylinder-hydro coefficients`` process (interpreter start and imports included,
-  as a user pays them) and its worst error against the multipole reference of the source
-  tree's test suite (``test/reference``), where that tree is present. A peer (Capytaine)
-  is timed on the same set when a Python with it installed is named: it is never a
-  dependency of this package.
+  as a user pays them, with the package's bytecode compiled as an install compiles it)
+  and its worst error against the multipole reference of the source tree's test suite
+  (``test/reference``), where that tree is present. A peer (Capytaine) is timed on the
+  same set when a Python with it installed is named: it is never a dependency of this
+  package.
 - A long sweep's throughput: cases per second serially and on a local dask cluster, the
   bytes each case sends and returns, and what follows for a cluster of more machines.
 """
 
 from __future__ import annotations
 
+import compileall
 import importlib.util
 import json
 import os
@@ -67,6 +69,9 @@ def worst_error(records: list[dict]) -> float | None:
 
 def six_frequency_set(extra_args: tuple[str, ...] = (), repeats: int = 3) -> dict:
     """Time the six-frequency U = 0 table as whole processes; its worst error (-)."""
+    # An install (pip, colcon) compiles the bytecode; an editable source tree under
+    # PYTHONDONTWRITEBYTECODE would recompile every module in every process instead.
+    compileall.compile_dir(Path(__file__).parent, quiet=1)
     omegas = ",".join(f"{np.sqrt(nu):.6f}" for nu in SIX_NU)
     argv = [sys.executable, "-m", "cylinder_hydro.cli", "coefficients", "--fn", "0",
             "--omega", omegas, "--json", *extra_args]

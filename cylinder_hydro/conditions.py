@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .differences import arc_length, derivative_matrix, fornberg_weights, time_stencils
+from .differences import arc_length, derivative_stencils, fornberg_weights, time_stencils
 from .geometry import Grid
 from .steady_flow import surface_speed
 from .waves import AbsorbingSpeeds
@@ -168,16 +168,25 @@ def segment_derivative(grid: Grid, name: str, order: int, upwind: int = 0) -> sp
     order_idx = np.argsort(s_all)
     s_all = s_all[order_idx]
     col_all = [col_all[k] for k in order_idx]
-    m = len(s_all)
-    # Nodes -> grid columns (a corner node is a combination of its neighbours' values) and
-    # the segment's own nodes -> their grid rows: the derivative is rows @ D @ columns.
-    pairs = [(k, j, w) for k, node in enumerate(col_all) for j, w in node]
-    k, j, w = (np.array(v) for v in zip(*pairs, strict=True))
-    columns_op = sp.csr_matrix((w, (k, j)), shape=(m, grid.size))
-    position = np.empty(m, dtype=int)
-    position[order_idx] = np.arange(m)
-    rows_op = sp.csr_matrix((np.ones(len(idx)), (idx, position[1:-1])), shape=(grid.size, m))
-    return sp.csr_matrix(rows_op @ derivative_matrix(s_all, order, upwind) @ columns_op)
+    # The derivative's rows at the segment's own nodes, each node column spread onto the
+    # grid columns it stands for (a corner node is a combination of its neighbours').
+    position = np.empty(len(s_all), dtype=int)
+    position[order_idx] = np.arange(len(s_all))
+    grid_row = np.full(len(s_all), -1)
+    grid_row[position[1:-1]] = idx
+    width = np.array([len(node) for node in col_all])
+    node_cols = np.array([j for node in col_all for j, _ in node])
+    node_weights = np.array([w for node in col_all for _, w in node])
+    first_entry = np.cumsum(width) - width
+    r, q, v = derivative_stencils(s_all, order, upwind)
+    own = grid_row[r] >= 0
+    r, q, v = r[own], q[own], v[own]
+    counts = width[q]
+    each = np.repeat(np.arange(len(q)), counts)  # stencil entry of each product entry
+    within = np.arange(len(each)) - np.repeat(np.cumsum(counts) - counts, counts)
+    entry = first_entry[q][each] + within
+    return sp.csr_matrix((v[each] * node_weights[entry], (grid_row[r][each], node_cols[entry])),
+                         shape=(grid.size, grid.size))
 
 
 def hull_tangential_derivative(grid: Grid) -> sp.csr_matrix:

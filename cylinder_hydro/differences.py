@@ -59,6 +59,16 @@ def fornberg_weights(x0: float, x: np.ndarray, order: int) -> np.ndarray:
 def derivative_matrix(s: np.ndarray, order: int, upwind: int = 0) -> sp.csr_matrix:
     """Sparse matrix of the ``order``-th derivative along nodes s (increasing).
 
+    The entries of :func:`derivative_stencils`, shape (len(s), len(s)).
+    """
+    rows, cols, vals = derivative_stencils(s, order, upwind)
+    return sp.csr_matrix((vals, (rows, cols)), shape=(len(s), len(s)))
+
+
+def derivative_stencils(s: np.ndarray, order: int,
+                        upwind: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows, columns and weights of the ``order``-th derivative along nodes s (increasing).
+
     Three-point stencils, centred inside and one-sided at the ends, where the
     second derivative takes four points so that it stays first-order accurate
     or better on any grid (second order on a uniform one).  ``upwind`` = +1
@@ -91,8 +101,7 @@ def derivative_matrix(s: np.ndarray, order: int, upwind: int = 0) -> sp.csr_matr
         rows.append(np.repeat(at, w))
         cols.append(idx.ravel())
         vals.append(weights.ravel())
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(n, n))
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
 
 def arc_length(points: np.ndarray) -> np.ndarray:
