@@ -25,12 +25,11 @@ from threadpoolctl import threadpool_info, threadpool_limits
 
 from . import bench_sweep
 from .coefficients import DAMPING_ZONE, Case, solve_case
-from .figures import paper_cases
+from .figures import paper_cases, paper_sweep
 from .frequency_domain import FrequencyDomainModel, solve_frequency_domain
 from .geometry import GridSpec
 from .influence import influence_matrices
 from .model import TimeDomainModel
-from .sweep import run_all
 from .wave_signals import elevation, jonswap, regular
 from .waves import IncidentWave, intrinsic_frequency
 
@@ -503,9 +502,8 @@ def node_figures() -> dict:
 
 def sweep_seconds(workers: int, points: int) -> float:
     """Wall time (s) of the paper's Figs. 3-10 sweep on ``workers`` processes."""
-    cases = paper_cases(points)
     t0 = time.perf_counter()
-    run_all(solve_case, cases, workers=workers, progress=False)
+    paper_sweep(points, workers, progress=False)
     return time.perf_counter() - t0
 
 
