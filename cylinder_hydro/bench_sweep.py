@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .coefficients import MODES, Case
-from .frequency_domain import FREQUENCY_GRID, solve_frequency_domain
+from .coefficients import MODES, OFFLINE_GRID, Case
+from .frequency_domain import solve_frequency_domain
 from .sweep import batch_size, run_all
 
 #: nu R of the six-frequency set; w0 sqrt(R/g) = sqrt(nu R).
@@ -141,14 +141,14 @@ def peer_six_frequency_set(python: str, resolution: tuple[int, int, int] = (5, 5
 def sweep_cases(n: int) -> list[Case]:
     """Return n distinct cases over the paper's Fn, w0 sqrt(R/g) in 0.4-1.5 and D/R in 0.8-1.2.
 
-    On the panels of `coefficients`' frequency path (FREQUENCY_GRID).
+    On the panels of `coefficients` (OFFLINE_GRID).
     """
     from .geometry import Hull
 
     fns = (-0.035, 0.0, 0.035, 0.07)
     drafts = (0.8, 1.0, 1.2)
     per = int(np.ceil(n / (len(fns) * len(drafts))))
-    cases = [Case.nondimensional(w, fn, hull=Hull(1.0, d), grid=FREQUENCY_GRID)
+    cases = [Case.nondimensional(w, fn, hull=Hull(1.0, d), grid=OFFLINE_GRID)
              for d in drafts for fn in fns for w in np.linspace(0.4, 1.5, per)]
     return cases[:n]
 

@@ -22,6 +22,8 @@ import numpy as np
 from .coefficients import (
     DAMPING_ZONE,
     MODES,
+    OFFLINE_GRID,
+    OFFLINE_RUN,
     Case,
     Coefficients,
     RunSettings,
@@ -29,7 +31,7 @@ from .coefficients import (
     check_run_length,
     solve_case,
 )
-from .frequency_domain import FREQUENCY_GRID, solve_frequency_domain
+from .frequency_domain import solve_frequency_domain
 from .geometry import GridSpec, Hull
 from .physics import WATER
 from .sweep import Failure, run_all
@@ -119,9 +121,9 @@ def _add_resolution(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheme", choices=("backward1", "backward2"), default=None,
                    help="time differences: the paper's first-order or second-order (default)")
     p.add_argument("--steps-per-period", type=_positive(int), default=None,
-                   help=f"time steps per period ({RunSettings.steps_per_period})")
+                   help=f"time steps per period ({OFFLINE_RUN.steps_per_period})")
     p.add_argument("--periods", type=_positive(int), default=None,
-                   help=f"run length in periods ({RunSettings.periods})")
+                   help=f"run length in periods ({OFFLINE_RUN.periods})")
     p.add_argument("--panel-scale", type=_positive(float), default=1.0,
                    help="multiply every panel count (1 = the paper's 40 hull, 60 upstream)")
     p.add_argument("--fs-refinement", type=_positive(float), default=GridSpec.fs_refinement,
@@ -163,8 +165,8 @@ def _case(args, fn: float, omega: float, draft_ratio: float, grid: GridSpec) -> 
         omega,
         fn,
         grid=replace(grid, fs_refinement=args.fs_refinement).scaled(args.panel_scale),
-        run=RunSettings(steps_per_period=args.steps_per_period or RunSettings.steps_per_period,
-                        periods=args.periods or RunSettings.periods),
+        run=RunSettings(steps_per_period=args.steps_per_period or OFFLINE_RUN.steps_per_period,
+                        periods=args.periods or OFFLINE_RUN.periods),
         damping_zone=zone,
         **_physics(args, draft_ratio),
     )
@@ -177,8 +179,7 @@ def _label(case: Case) -> str:
 
 
 def _cases(args, path: str) -> list[Case]:
-    grid = FREQUENCY_GRID if path == "frequency" else GridSpec()
-    cases = [_case(args, fn, w, d, grid) for d in args.draft_ratio for fn in args.fn
+    cases = [_case(args, fn, w, d, OFFLINE_GRID) for d in args.draft_ratio for fn in args.fn
              for w in args.omega]
     for c in cases:
         c.model_spec()  # validates tau < 1/4 and the rest before any work starts
@@ -349,10 +350,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--omega", type=_floats, required=True, help="w0*sqrt(R/g), intrinsic")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--path", choices=("auto", "time", "frequency"), default="auto",
-                   help="time-domain runs, or the harmonic solve (its own panels,"
-                        f" FREQUENCY_GRID; damping zones of {DAMPING_ZONE} wavelengths, no time"
-                        " step, no run length); auto (default): the harmonic solve unless"
-                        " --scheme, --steps-per-period, --periods or --damping-zone is given")
+                   help="time-domain runs or the harmonic solve, both on the panels of"
+                        " coefficients.OFFLINE_GRID (the harmonic one with damping zones of"
+                        f" {DAMPING_ZONE} wavelengths, no time step, no run length); auto"
+                        " (default): the harmonic solve unless --scheme, --steps-per-period,"
+                        " --periods or --damping-zone is given")
     p.add_argument("--netcdf", default=None, metavar="FILE",
                    help="also write the table as NetCDF, in Capytaine's names (xarray)")
     p.add_argument("--damping-zone", type=float, default=None, metavar="WAVELENGTHS",

@@ -35,8 +35,18 @@ MODES = ("sway", "heave")  # modes 1 (x) and 3 (z)
 DAMPING_ZONE = 2.5
 
 #: w0 sqrt(R/g) where the results are validated against the multipole reference at
-#: U = 0 (docs/validation.md); outside it a record carries a warning.
-VALIDATED_OMEGA = (0.4, 1.5)
+#: U = 0 (nu R = w0^2 R / g = 0.04-2.56, docs/validation.md); outside it a record
+#: carries a warning.
+VALIDATED_OMEGA = (0.2, 1.6)
+
+#: The panels of the offline runs, both paths of ``coefficients``: the default counts,
+#: with waterline panels at most 3 hull panels long (sized by the hull as well as by the
+#: wave: the wave alone makes them 50 hull panels long at nu R = 0.04), a free-surface grading of
+#: 5 % per panel and a domain at least 15 R deep.  Worst of A11, A33, B11, B33, F1, F3
+#: against the multipole reference at U = 0 over w0 sqrt(R/g) = 0.2-1.6: 1.26 % on the
+#: harmonic path (B33 at 1.6) on 272-364 panels, where the plain GridSpec, the node's,
+#: has 11.4 % (A11 at 0.2) on 246-308 (docs/validation.md).
+OFFLINE_GRID = GridSpec(waterline_ratio=3.0, growth=1.05, min_depth=15.0)
 
 
 @dataclass(frozen=True)
@@ -65,6 +75,13 @@ class RunSettings:
             raise ValueError(f"steps_per_period must be at least 8, not {self.steps_per_period}")
         if not (0 < self.fit_periods <= self.periods - self.ramp_periods):
             raise ValueError("fit_periods must be positive and fit after the ramp")
+
+
+#: Run settings of the offline time-domain runs (``coefficients --path time``): 100 steps
+#: per period.  At 50 the scheme's phase error shows in the sway damping of long waves,
+#: where the sway force is nearly all inertia: B11 8.3 % off at w0 sqrt(R/g) = 0.2,
+#: 3.0 % at 0.4, against 1.4 % and 0.6 % at 100 (docs/validation.md).
+OFFLINE_RUN = RunSettings(steps_per_period=100)
 
 
 def ramp(t: np.ndarray | float, duration: float) -> tuple[np.ndarray, np.ndarray]:

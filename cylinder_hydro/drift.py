@@ -53,9 +53,13 @@ from .waves import IncidentWave, outgoing_wavenumbers
 #: resonance is in phase (docs/drift.md, sections 4 and 9).
 DRIFT_RUN = RunSettings(steps_per_period=150, periods=16, ramp_periods=4.0, fit_periods=3)
 #: Domain of 5 wavelengths each side, 60 free-surface panels per wavelength far out
-#: (240 near the waterline), 160 hull panels: the waterline term converges with the
-#: hull and near free-surface panels, |R|^2 + |T|^2 with the free-surface ones.
-DRIFT_GRID = GridSpec(n_hull=160, n_fs_upstream=300, domain_wavelengths=5.0, n_bottom=20)
+#: (240 near the waterline, and at most one uniform hull panel there), 160 hull panels
+#: graded to 1/5 of the uniform size at the waterlines: the waterline and quadratic terms
+#: converge with the size of the panels next to the waterline (at w0 sqrt(R/g) = 1.5 the
+#: uniform hull leaves the restrained drift 0.47 % above the reference and above its bound
+#: rho g a^2 / 2), |R|^2 + |T|^2 with the free-surface panels (docs/drift.md, section 5).
+DRIFT_GRID = GridSpec(n_hull=160, n_fs_upstream=300, domain_wavelengths=5.0, n_bottom=20,
+                      waterline_ratio=1.0, hull_grading=0.8)
 #: Damping zones over the outer 2.5 of the 5 wavelengths, from where the fit windows end:
 #: what the absorbing conditions reflect with current (it moved the near field by up to
 #: 10 % over 10 more periods at Fn = 0.14) is absorbed, the upstream corner, which grows

@@ -37,7 +37,7 @@ import scipy.sparse as sp
 from .coefficients import DAMPING_ZONE, Case, Coefficients
 from .conditions import FreeSurfaceCoefficients, beach_damping, segment_derivative
 from .forces import HullPressure
-from .geometry import GridSpec, build_grid
+from .geometry import build_grid
 from .influence import influence_matrices
 from .model import BEACH_STRENGTH, check_damping_zone
 from .steady_flow import make_steady_flow
@@ -48,14 +48,6 @@ from .waves import (
     outgoing_wavenumbers,
     wavenumber,
 )
-
-#: The panels of the offline harmonic solves (``coefficients``): the time-domain model's
-#: counts, with waterline panels at most 3 hull panels long (long waves otherwise get
-#: waterline panels 8 times the hull's at nu R = 0.25), a free-surface grading of 5 %
-#: per panel and a domain at least 15 R deep.  Worst error of A11, A33, B11, B33, F1, F3
-#: against the multipole reference at U = 0, nu R = 0.16-2.0: 0.56 % on 272-334 panels,
-#: where the default GridSpec has 2.6 % on 246-290 (docs/validation.md).
-FREQUENCY_GRID = GridSpec(waterline_ratio=3.0, growth=1.05, min_depth=15.0)
 
 
 def incident_amplitudes(case: Case, x: np.ndarray, z: np.ndarray) -> dict[str, np.ndarray]:

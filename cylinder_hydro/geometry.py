@@ -58,10 +58,16 @@ class Hull:
         beta0 = np.arccos(zc / r)
         return float(r * r * beta0 - zc * self.half_beam)
 
-    def points(self, n: int) -> np.ndarray:
-        """Return n + 1 points on the wetted arc, upstream waterline first, shape (n+1, 2)."""
+    def points(self, n: int, grading: float = 0.0) -> np.ndarray:
+        """Return n + 1 points on the wetted arc, upstream waterline first, shape (n+1, 2).
+
+        ``grading`` a in [0, 1) clusters them at the waterlines: the angles are a blend of
+        uniform (weight 1 - a) and cosine spacing (weight a), so that the panels next to
+        the waterlines are 1 - a times the uniform size and the middle ones 1 + a (pi/2 - 1).
+        """
         beta0 = np.arccos(self.centre_z / self.radius)
-        beta = np.linspace(-beta0, beta0, n + 1)
+        u = np.linspace(0.0, 1.0, n + 1)
+        beta = -beta0 * ((1.0 - grading) * (1.0 - 2.0 * u) + grading * np.cos(np.pi * u))
         pts = np.column_stack(
             [self.radius * np.sin(beta), self.centre_z - self.radius * np.cos(beta)]
         )
@@ -99,10 +105,15 @@ class GridSpec:
     growth : float
         Largest ratio of neighbouring free-surface panel sizes when refined.
     waterline_ratio : float
-        Largest free-surface panel at the waterline over the hull panel size (0 = no
-        limit: sized by the wave alone, fs_refinement times finer than far out).  Long
-        waves otherwise get waterline panels many times the hull's, which the sway
-        coefficients feel first.
+        Largest free-surface panel at the waterline over the uniform hull panel size,
+        wetted arc / n_hull (0 = no limit: sized by the wave alone, fs_refinement times
+        finer than far out).  Long waves otherwise get waterline panels many times the
+        hull's, which the sway coefficients feel first.
+    hull_grading : float
+        Clustering of the hull panels at the waterlines, in [0, 1) (0 = uniform in angle,
+        the paper's; see :meth:`Hull.points`): the hull panels next to the waterlines are
+        1 - hull_grading times the uniform size.  The near field's two large waterline
+        terms of the drift converge with the size of those panels.
     """
 
     n_hull: int = 80
@@ -115,6 +126,7 @@ class GridSpec:
     fs_refinement: float = 4.0
     growth: float = 1.1
     waterline_ratio: float = 0.0
+    hull_grading: float = 0.0
 
     def __post_init__(self):
         for name in ("n_hull", "n_fs_upstream", "n_bottom"):
@@ -131,6 +143,8 @@ class GridSpec:
         if not (np.isfinite(self.waterline_ratio) and self.waterline_ratio >= 0):
             raise ValueError(
                 f"waterline_ratio must be finite and at least 0, not {self.waterline_ratio}")
+        if not (0.0 <= self.hull_grading < 1.0):
+            raise ValueError(f"hull_grading must lie in [0, 1), not {self.hull_grading}")
 
     def scaled(self, factor: float) -> GridSpec:
         """Return the spec with every panel count multiplied by ``factor``."""
@@ -234,7 +248,7 @@ def build_grid(
 
     pieces = {
         "fs_up": np.column_stack([(-c - s_up)[::-1], np.zeros_like(s_up)]),
-        "hull": hull.points(spec.n_hull),
+        "hull": hull.points(spec.n_hull, spec.hull_grading),
         "fs_down": np.column_stack([c + s_down, np.zeros_like(s_down)]),
         "right": np.column_stack(
             [np.full(n_vert + 1, x_right), np.linspace(0.0, -depth, n_vert + 1)]

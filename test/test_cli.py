@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from cylinder_hydro.coefficients import Case, solve_case
-from cylinder_hydro.frequency_domain import FREQUENCY_GRID, solve_frequency_domain
+from cylinder_hydro.coefficients import OFFLINE_GRID, OFFLINE_RUN, Case, solve_case
+from cylinder_hydro.frequency_domain import solve_frequency_domain
 
 
 def _run(*args):
@@ -35,7 +35,8 @@ def test_coefficients_json_layout_and_values():
     # SI values: the same case computed in-process, scaled radius, rho and g
     from cylinder_hydro.geometry import Hull
 
-    case = Case.nondimensional(0.8, 0.07, radius=2.0, g=9.8, hull=Hull(2.0, 2.0), rho=1000.0)
+    case = Case.nondimensional(0.8, 0.07, radius=2.0, g=9.8, hull=Hull(2.0, 2.0), rho=1000.0,
+                               grid=OFFLINE_GRID, run=OFFLINE_RUN)
     ref = solve_case(case)
     rec = out["records"][1]
     assert rec["omega_e"] == pytest.approx(case.omega_e)
@@ -75,7 +76,7 @@ def test_coefficients_frequency_path():
     assert set(rec) == {"fn", "omega0", "omega_e", "A", "B", "exciting_force", "path",
                         "warnings"}
     assert rec["path"] == "frequency" and rec["warnings"] == []
-    ref = solve_frequency_domain(Case.nondimensional(1.0, 0.07, grid=FREQUENCY_GRID))
+    ref = solve_frequency_domain(Case.nondimensional(1.0, 0.07, grid=OFFLINE_GRID))
     assert np.array(rec["A"]) == pytest.approx(ref.added_mass, rel=1e-9)
     assert np.array(rec["B"]) == pytest.approx(ref.damping, rel=1e-9)
     assert complex(*rec["exciting_force"]["sway"]) == pytest.approx(ref.exciting[0], rel=1e-9)

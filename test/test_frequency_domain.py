@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 from reference.frequency_domain import relative_errors as reference_errors
 from reference.frequency_domain import solve
+from test_validation_u0 import RANGE, REFINED
 
 from cylinder_hydro.coefficients import (
+    OFFLINE_GRID,
     Case,
     RunSettings,
     _fit_window,
@@ -22,7 +24,6 @@ from cylinder_hydro.coefficients import (
 )
 from cylinder_hydro.frequency_domain import (
     DAMPING_ZONE,
-    FREQUENCY_GRID,
     FrequencyDomainModel,
     incident_amplitudes,
     solve_frequency_domain,
@@ -34,7 +35,6 @@ from cylinder_hydro.waves import intrinsic_frequency, tau
 #: The paper's Froude numbers.
 PAPER_FN = (-0.035, 0.0, 0.035, 0.07, 0.105, 0.14)
 
-REFINED = GridSpec(n_hull=80, n_fs_upstream=160, domain_wavelengths=4, n_bottom=20, min_depth=15)
 
 
 def differences(mine, ref) -> dict[str, float]:
@@ -81,21 +81,21 @@ def test_default_resolution_against_multipoles(omega):
     assert max(errs.values()) < 0.03, errs
 
 
-@pytest.mark.parametrize("nu", [0.16, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0])
-def test_offline_grid_against_multipoles(nu):
-    """The panels of `coefficients` meet 1 % everywhere in nu R = 0.16-2 (worst 0.56 %)."""
-    errs = multipole_errors(np.sqrt(nu), grid=FREQUENCY_GRID)
-    assert max(errs.values()) < 0.01, errs
+@pytest.mark.parametrize("omega", RANGE)
+def test_offline_grid_against_multipoles(omega):
+    """The panels of `coefficients` over the validated range: worst 1.26 % (B33 at 1.6)."""
+    errs = multipole_errors(omega, grid=OFFLINE_GRID)
+    assert max(errs.values()) < 0.02, errs
 
 
 @pytest.mark.parametrize("draft", [0.6, 1.0, 1.4])
 def test_waterline_panels_follow_the_hull(draft):
     """waterline_ratio caps the free-surface panels at the waterline, in long waves only."""
     hull = Hull(1.0, draft)
-    hull_panel = 2 * np.arccos(hull.centre_z) / FREQUENCY_GRID.n_hull
+    hull_panel = 2 * np.arccos(hull.centre_z) / OFFLINE_GRID.n_hull
     for wavelength, capped in ((25.0, True), (3.0, False)):
-        grid = build_grid(hull, FREQUENCY_GRID, wavelength, wavelength)
-        plain = build_grid(hull, GridSpec(**{**FREQUENCY_GRID.__dict__, "waterline_ratio": 0.0}),
+        grid = build_grid(hull, OFFLINE_GRID, wavelength, wavelength)
+        plain = build_grid(hull, GridSpec(**{**OFFLINE_GRID.__dict__, "waterline_ratio": 0.0}),
                            wavelength, wavelength)
         near = grid.lengths[grid.segments["fs_up"]][-1]  # the panel at the upstream waterline
         assert near == pytest.approx(grid.lengths[grid.segments["fs_down"]][0])
@@ -108,11 +108,12 @@ def test_waterline_panels_follow_the_hull(draft):
         GridSpec(waterline_ratio=-1.0)
 
 
-@pytest.mark.parametrize("omega", [0.4, 1.5])
+@pytest.mark.parametrize("omega", [0.2, 0.4, 1.0, 1.6])
 def test_refined_resolution_against_multipoles(omega):
-    errs = multipole_errors(omega, grid=REFINED)
-    assert max(errs["A11"], errs["B11"], errs["F1"]) < 0.02, errs
-    assert max(errs["A33"], errs["B33"], errs["F3"]) < 0.01, errs
+    """test_validation_u0's refined panels: worst 0.25 % in sway, 0.45 % in heave (B33 at 1.6)."""
+    errs = multipole_errors(omega, grid=REFINED["grid"])
+    assert max(errs["A11"], errs["B11"], errs["F1"]) < 0.01, errs
+    assert max(errs["A33"], errs["B33"], errs["F3"]) < 0.005, errs
 
 
 def test_time_domain_converges_to_it_at_second_order():

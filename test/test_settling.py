@@ -148,32 +148,32 @@ def test_no_warning_inside_the_validated_range(omega):
     assert validity_warnings(Case.nondimensional(omega, 0.07)) == []
 
 
-@pytest.mark.parametrize("omega", [0.2, 0.39, 1.51, 2.0])
+@pytest.mark.parametrize("omega", [0.1, 0.19, 1.61, 2.0])
 def test_a_warning_outside_the_validated_range(omega):
     (text,) = validity_warnings(Case.nondimensional(omega, 0.0))
-    assert "outside the validated range 0.4-1.5" in text and f"{omega:.3g}" in text
+    assert "outside the validated range 0.2-1.6" in text and f"{omega:.3g}" in text
 
 
 def test_coefficients_warn_on_stderr_and_in_the_record(capsys):
-    assert main(["coefficients", "--fn", "0", "--omega", "0.3,1.0", "--path", "frequency",
+    assert main(["coefficients", "--fn", "0", "--omega", "0.15,1.0", "--path", "frequency",
                  "--json"]) == 0
     out = capsys.readouterr()
     records = json.loads(out.out)["records"]
     assert [len(r["warnings"]) for r in records] == [1, 0]
     assert "validated range" in records[0]["warnings"][0]
     lines = [line for line in out.err.splitlines() if "warning" in line]
-    assert len(lines) == 1 and "w0*sqrt(R/g)=0.300" in lines[0], out.err
+    assert len(lines) == 1 and "w0*sqrt(R/g)=0.150" in lines[0], out.err
 
 
 def test_the_table_warns_on_stderr_too(capsys):
-    assert main(["coefficients", "--fn", "0", "--omega", "1.6", "--path", "frequency"]) == 0
+    assert main(["coefficients", "--fn", "0", "--omega", "1.7", "--path", "frequency"]) == 0
     err = capsys.readouterr().err
-    assert "warning" in err and "1.6 lies outside the validated range" in err, err
+    assert "warning" in err and "1.7 lies outside the validated range" in err, err
 
 
 def test_drift_records_carry_the_warning():
-    case = drift_case(1.6, 0.0, periods=14, grid=drift_case(1.6, 0.0).grid.scaled(0.25),
-                      run=replace(drift_case(1.6, 0.0).run, steps_per_period=40))
+    case = drift_case(1.7, 0.0, periods=14, grid=drift_case(1.7, 0.0).grid.scaled(0.25),
+                      run=replace(drift_case(1.7, 0.0).run, steps_per_period=40))
     rec = drift_record(case, free=False)
     assert len(rec["warnings"]) == 1 and "validated range" in rec["warnings"][0]
     assert np.isfinite(rec["mean_force"]).all()
