@@ -3,8 +3,8 @@
 Nondimensional as usual for a half-immersed circle: A / (rho pi R^2 / 2) and
 B / (rho pi R^2 / 2 w) with w the encounter frequency, against w0 sqrt(R/g).
 Points where tau = U w / g reaches 1/4 lie outside the theory and are left out.
-Figs. 3-10 come from the harmonic solve (`cylinder_hydro.frequency_domain`, on its
-`FREQUENCY_GRID`), which agrees with the time-domain runs within 1 % for every Fn of
+Figs. 3-10 come from the harmonic solve (`cylinder_hydro.frequency_domain`, on
+`coefficients.OFFLINE_GRID`), which agrees with the time-domain runs within 1 % for every Fn of
 the paper over w0 sqrt(R/g) = 0.4-1.5 and is the faster; the drift figures from the
 time-domain runs, the one path of the mean second-order force.
 """
@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .coefficients import Case, UnsettledRunError, solve_case
-from .frequency_domain import FREQUENCY_GRID, solve_frequency_domain
+from .coefficients import OFFLINE_GRID, Case, UnsettledRunError, solve_case
+from .frequency_domain import solve_frequency_domain
 from .sweep import Failure, run_all
 from .waves import tau
 
@@ -58,7 +58,7 @@ def paper_cases(points: int = 25, w_min: float = 0.3, w_max: float = 1.5,
 
 def harmonic_case(w: float, fn: float) -> Case:
     """Return the case of w0 sqrt(R/g) = ``w``, Fn = ``fn`` on the harmonic solve's grid."""
-    return Case.nondimensional(w, fn, grid=FREQUENCY_GRID)
+    return Case.nondimensional(w, fn, grid=OFFLINE_GRID)
 
 
 def paper_sweep(points: int = 25, workers: int = 0, scheduler: str | None = None,
