@@ -41,11 +41,11 @@ VALIDATED_OMEGA = (0.2, 1.6)
 
 #: The panels of the offline runs, both paths of ``coefficients``: the default counts,
 #: with waterline panels at most 3 hull panels long (sized by the hull as well as by the
-#: wave: the wave alone makes them 50 hull panels long at nu R = 0.04), a free-surface grading of
-#: 5 % per panel and a domain at least 15 R deep.  Worst of A11, A33, B11, B33, F1, F3
-#: against the multipole reference at U = 0 over w0 sqrt(R/g) = 0.2-1.6: 1.26 % on the
-#: harmonic path (B33 at 1.6) on 272-364 panels, where the plain GridSpec, the node's,
-#: has 11.4 % (A11 at 0.2) on 246-308 (docs/validation.md).
+#: wave: the wave alone makes them 50 hull panels long at nu R = 0.04), a free-surface
+#: grading of 5 % per panel and a domain at least 15 R deep.  Worst of A11, A33, B11,
+#: B33, F1, F3 against the multipole reference at U = 0 over w0 sqrt(R/g) = 0.2-1.6:
+#: 1.26 % on the harmonic path (B33 at 1.6) on 272-364 panels, where the plain GridSpec,
+#: the node's, has 11.4 % (A11 at 0.2) on 246-308 (docs/validation.md).
 OFFLINE_GRID = GridSpec(waterline_ratio=3.0, growth=1.05, min_depth=15.0)
 
 
