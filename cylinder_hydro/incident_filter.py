@@ -417,19 +417,26 @@ class ElevationWindow:
         self._fading = 0
 
     def _blend(self) -> Predictor:
-        """Return the predictor in use now: old and new mixed by the cross-fade's progress."""
+        """Return the predictor in use now: old and new mixed by the cross-fade's progress.
+
+        Each is mixed in as what the window takes from it: behind its ``back`` rows the
+        data itself (a unit row), beyond its horizon zero; so a refit with more or fewer
+        taps (a growing record, another band) fades in as smoothly as any other.
+        """
         new, old = self._new, self._old
         b = self._fading / self.fade
         if old is None or b >= 1.0:
             return new
         back = max(new.back, old.back)
         ahead = max(new.horizon, old.horizon)
-        taps = max(new.matrix.shape[1], old.matrix.shape[1])
+        taps = max(new.matrix.shape[1], old.matrix.shape[1], back)
         out, ridge = np.zeros((back + ahead, taps)), np.zeros(back + ahead)
         for P, weight in ((new, b), (old, 1.0 - b)):
             rows = slice(back - P.back, back - P.back + P.matrix.shape[0])  # by offset
             out[rows, :P.matrix.shape[1]] += weight * P.matrix
             ridge[rows] = np.maximum(ridge[rows], P.ridge)
+            data = np.arange(back - P.back)  # rows older than P's: lag back - 1 - row
+            out[data, back - 1 - data] += weight
         return Predictor(out, back, ridge)
 
     def window(self, past: int, future: int) -> np.ndarray | None:

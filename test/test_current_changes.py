@@ -167,13 +167,13 @@ def test_fixed_body_follows_the_filtered_current(kind, steps, max_builds):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason='measured: a jump of 6.7 % of the'
-                   ' amplitude (limit 5 %): at latency 0 the elevation forecast of a sea whose'
-                   ' encounter spectrum changes every second is refitted on a mixed record')
 def test_fixed_body_in_a_current_alternating_every_second():
     # The 2 s filter leaves a ripple of +-0.06 m/s of the 0.5 m/s square wave: the target
     # keeps moving and the model follows it among a few cached currents, never settling;
-    # the builds stay bounded, the force continuous, and the diagnostics say so.
+    # the builds stay bounded, the force continuous, and the diagnostics say so. The
+    # elevation predictor is refitted every second on a record that grows to its 40 s
+    # window, its taps with it: each refit is faded in from the data (measured: the
+    # largest jump 0.15 % of the amplitude; 5 builds, 372 cache hits).
     config = EstimatorConfig(time_step=DT, identification_window=4 * PERIOD)
     steps = 2500
     outputs = _run(config, _regular, _current('alternate every second'), steps)

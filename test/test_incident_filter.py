@@ -149,3 +149,29 @@ def test_new_predictor_is_cross_faded_in():
     estimates = np.array(estimates)  # 60 from 60 taps of 1, faded in over 20 samples
     np.testing.assert_allclose(np.diff(estimates, axis=0)[:19], 60.0 / 20, rtol=1e-12)
     np.testing.assert_allclose(estimates[-1], 60.0, rtol=1e-12)
+
+
+def test_predictor_with_more_taps_fades_in_from_the_data():
+    # A refit on a longer record (or for another band) has more taps and replaces more of
+    # the last samples received: those are faded from the data to the new estimates, as
+    # the rest, with no step at the refit.
+    window = ElevationWindow(latency=0, capacity=400, fade=20)
+    for _ in range(300):
+        window.push(1.0)
+    window.set_predictor(Predictor(np.zeros((3 + 5, 3)), 3, np.zeros(3 + 5)))
+    for _ in range(20):
+        window.push(1.0)
+    before = window.window(past=8, future=5)
+    np.testing.assert_array_equal(before[:6], 1.0)  # data older than the last 3 samples
+    np.testing.assert_array_equal(before[6:], 0.0)
+    window.set_predictor(Predictor(np.ones((6 + 5, 60)), 6, np.zeros(6 + 5)))
+    np.testing.assert_array_equal(window.window(past=8, future=5), before)
+    estimates = [before]
+    for _ in range(20):
+        window.push(1.0)
+        estimates.append(window.window(past=8, future=5))
+    steps = np.diff(np.array(estimates), axis=0)  # each sample's estimate, linear in the fade
+    np.testing.assert_array_equal(steps[:, :3], 0.0)  # older than both: data
+    np.testing.assert_allclose(steps[:, 3:6], (60.0 - 1.0) / 20, rtol=1e-12)
+    np.testing.assert_allclose(steps[:, 6:], 60.0 / 20, rtol=1e-12)
+    np.testing.assert_allclose(estimates[-1][3:], 60.0, rtol=1e-12)
