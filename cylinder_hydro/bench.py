@@ -357,7 +357,8 @@ def node_realtime_builds(body: str = "fixed", worker: str = "process", steps: in
     own pace, as it does in the node. Each step is classed by what the model worker
     does meanwhile: a build running, a build late at its ready sample (the step waits
     for it), or nothing. Largest step of each class (us), their counts, the builds'
-    wall times (s) and the budget ``build_delay``; ``worker`` as `_estimator`.
+    wall times (s) and the budget ``build_delay``; the steps longer than ``time_step``
+    (each answered late, none lost); ``worker`` as `_estimator`.
     """
     from .loads import EstimatorConfig
 
@@ -383,6 +384,7 @@ def node_realtime_builds(body: str = "fixed", worker: str = "process", steps: in
     out = {"body": body, "worker": worker, "steps": steps, "builds": len(builds),
            "build_s_max": max(builds), "budget_s": round(config.build_delay / dt) * dt,
            "time_step_us": dt * 1e6}
+    out["over_period_steps"] = int(np.sum(times > dt))  # answered late: queued, not lost
     for kind, name in enumerate(("idle", "running", "late")):
         sel = times[kinds == kind]
         out[f"{name}_steps"] = int(sel.size)
@@ -620,7 +622,8 @@ def main(args) -> int:
                   f" largest step {rt['running_max_us']:.0f} us while building"
                   f" ({rt['running_steps']} steps), {rt['idle_max_us']:.0f} us otherwise"
                   f" ({rt['idle_steps']}), {rt['late_max_us']:.0f} us waiting for a late build"
-                  f" ({rt['late_steps']}); {rt['builds']} builds, longest"
+                  f" ({rt['late_steps']}); {rt['over_period_steps']}/{rt['steps']} steps"
+                  f" over the sample period; {rt['builds']} builds, longest"
                   f" {rt['build_s_max']:.2f} s (budget {rt['budget_s']:.2f} s)")
         jobs = res["node"]["worker_jobs"]
         print(f"irregular sea, worker jobs per refit: 50-tone decomposition"

@@ -17,6 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from test_irregular import _without_low_frequencies
 
 from cylinder_hydro.coefficients import Case, RunSettings, harmonic_fit, solve_case
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
@@ -287,9 +288,10 @@ def _run_samples(config, eta, u):
 
 
 def _sea_settled(outputs, final):
-    """{sample: force} of the last 20 s, where the output model is at the final current."""
+    """{sample: (force, position)} of the last 20 s, the output model at the final current."""
     end = outputs[-1].time
-    return {round(o.time / 0.05): o.first_order for o in outputs
+    return {round(o.time / 0.05): (o.first_order, o.motion and o.motion.position)
+            for o in outputs
             if o.diagnostics.model_current == final and o.diagnostics.ready
             and o.time > end - 20.0}
 
@@ -314,10 +316,16 @@ def _irregular_sequence(kind, body, steps, max_builds):
     mine, ref = _sea_settled(outputs, final), _sea_settled(steady, final)
     common = sorted(set(mine) & set(ref))
     assert len(common) >= round(19.0 / 0.05), len(common)
-    a = np.array([mine[n] for n in common])
-    b = np.array([ref[n] for n in common])
-    nrms = np.sqrt(np.mean((a - b) ** 2, axis=0)) / np.std(b, axis=0)
-    assert np.all(nrms < 0.02), nrms
+    nrms = []
+    for part in (0, 1) if body == 'free' else (0,):  # the force, a free body's motion too
+        a = np.array([mine[n][part] for n in common])
+        b = np.array([ref[n][part] for n in common])
+        e = a - b
+        if body == 'free':  # the free sway's slow mode is no wave response: left out
+            e[:, 0] = _without_low_frequencies(e[:, [0]], 0.05 * np.array(common),
+                                               0.3 * 2 * math.pi / TP)[:, 0]
+        nrms.append(np.sqrt(np.mean(e ** 2, axis=0)) / np.std(b, axis=0))
+        assert np.all(nrms[-1] < 0.02), (part, nrms[-1])
     return last, own, excess, nrms
 
 
@@ -325,6 +333,16 @@ def _irregular_sequence(kind, body, steps, max_builds):
 def test_irregular_sea_fixed_body_current_step():
     # Measured: 10 builds, 7 of them the sea's retuning (as at the constant current).
     _irregular_sequence('step', 'fixed', 2400, 6)
+
+
+@pytest.mark.slow
+def test_irregular_sea_free_body_current_step():
+    # The force and the motion against the run at the final current through the same
+    # record, the sway of both without its content below 0.3 of the peak: the free
+    # sway's slow mode (no restoring but the centrings) keeps what the switches give it,
+    # an offset of 1.9 cm in this run (docs/irregular.md). Measured: 10 builds (7 of the
+    # sea's retuning), force 0.47 % / 0.33 %, motion 0.43 % / 0.45 % (sway / heave).
+    _irregular_sequence('step', 'free', 2400, 6)
 
 
 @pytest.mark.slow

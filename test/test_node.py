@@ -113,6 +113,39 @@ def test_node_publishes_the_estimators_wrench_for_every_ready_sample(context):
     assert float(values['latency (ms)']) >= 0.0 and values['ready'] == 'True'
 
 
+def test_a_step_longer_than_the_sample_period_is_reported_and_every_sample_answered(context):
+    # The estimator's step reports its wall time; here steps 100-299 report 1.6 sample
+    # periods (the scheduler of a loaded machine), the others 0.2 (whatever the machine's
+    # load): each long one is counted, a WARN says so once a second of samples, and no
+    # sample goes unanswered.
+    from dataclasses import replace
+
+    executor = SingleThreadedExecutor(context=context)
+    node = _node(context, executor)
+    step, calls = node.estimator.step, []
+
+    def slow(*args, **kwargs):
+        out = step(*args, **kwargs)
+        calls.append(out)
+        wall = 1.6 * DT if 100 <= len(calls) < 300 else 0.2 * DT
+        return replace(out, diagnostics=replace(out.diagnostics, latency=wall))
+
+    node.estimator.step = slow
+    probe = _Probe(context, executor)
+    probe.connect()
+    probe.send(400)
+    node.destroy_node()
+    assert probe.answers == 400 and node.overruns == 200
+    warned = [d.status[0] for d in probe.diagnostics
+              if 'step longer than the sample period' in d.status[0].message]
+    assert len(warned) == 200 // round(1.0 / DT)  # once a second of samples
+    assert all(s.level == s.WARN or 'no wrench' in s.message for s in warned)
+    assert '80 ms, the sample period 50 ms' in warned[0].message
+    counts = [int({kv.key: kv.value for kv in d.status[0].values}
+                  ['steps over the sample period']) for d in probe.diagnostics]
+    assert counts == sorted(counts) and counts[-1] == 200
+
+
 def test_out_of_range_parameters_are_refused(context):
     executor = SingleThreadedExecutor(context=context)
     node = _node(context, executor)

@@ -19,7 +19,9 @@ Topics (names relative to the node's namespace):
 - publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray): one status with the step
   latency, current, tau, identified wave and warnings, once a second of samples, at
   every step with a warning and at every step that publishes no wrench (the message
-  says why; its value ``first_order`` is ``withheld``); level ERROR when an input was
+  says why; its value ``first_order`` is ``withheld``), and at a step longer than the
+  sample period (at most once a second of samples; the samples are queued and each
+  answered, late); level ERROR when an input was
   replaced, clamped or refused or samples were lost, WARN for the other warnings
   (docs/robustness.md lists the cases); status name ``<fully qualified node name>:
   wave load estimator``, hardware_id the fully qualified node name;
@@ -80,6 +82,7 @@ from cylinder_hydro.ros.time_base import TimeBase
 
 NODE_NAME = "wave_load_node"
 _LOST = "elevation samples lost"  # the ERROR diagnostic of a sequence gap
+_OVERRUN = "step longer than the sample period"  # its WARN diagnostic
 
 DECLARED = tuple(WAVE_LOAD_NODE)
 ESTIMATOR_PARAMETERS = tuple(n for n in DECLARED if n in ESTIMATOR)
@@ -123,6 +126,8 @@ class WaveLoadNode(Node):
         # Nodes in different namespaces publish distinct statuses on a shared /diagnostics.
         self._status_name = f"{self.get_fully_qualified_name()}: wave load estimator"
         self.latencies: deque[float] = deque(maxlen=100_000)
+        self.overruns = 0  # steps longer than time_step
+        self._overrun_noted = -math.inf  # the sample count at the last overrun WARN
         self.last_output: StepOutput | None = None
         self._diagnostics_every = max(1, round(1.0 / config.time_step))
 
@@ -279,6 +284,7 @@ class WaveLoadNode(Node):
         self.samples += 1
         self.last_output = out
         self.latencies.append(out.diagnostics.latency)
+        notes.extend(self._overrun_notes(out.diagnostics.latency))
         # The outputs are the estimate for sample n - latency steps, stamped with its time;
         # before that sample exists (the first latency steps, never ready) the newest's.
         m = round(out.time / self.estimator.config.time_step)
@@ -311,6 +317,24 @@ class WaveLoadNode(Node):
             diag = self._diagnostics(out, stamp, notes)
             self._pub_diag.publish(diag)
             self._record(self._pub_diag.topic_name, diag, t, now)
+
+    def _overrun_notes(self, seconds: float) -> list[str]:
+        """Count a step longer than the sample period; the WARN for it, once a second of samples.
+
+        Such a step (the OS scheduler on a loaded machine, a build waited for) drops no
+        sample: those arriving meanwhile wait in the keep-all queue and are stepped in
+        order, each answered, late by up to the overrun.
+        """
+        period = self.estimator.config.time_step
+        if seconds <= period:
+            return []
+        self.overruns += 1
+        if self.samples - self._overrun_noted < self._diagnostics_every:
+            return []
+        self._overrun_noted = self.samples
+        return [f"{_OVERRUN}: {1e3 * seconds:.3g} ms, the sample period {1e3 * period:.3g} ms "
+                f"({self.overruns} such steps in total): samples queue meanwhile and are "
+                "each answered, late"]
 
     def _sequence_notes(self, sequence: int | None, t: int, now: int) -> list[str]:
         """Check a sample's publication sequence number; mark a loss in the recording.
@@ -376,6 +400,7 @@ class WaveLoadNode(Node):
             "first_order": "published" if d.ready else "withheld",
             "samples": self.samples,
             "samples lost": self.gaps.lost,
+            "steps over the sample period": self.overruns,
             "sample gaps": self.gaps.gaps,
         }
         for j, tone in enumerate(d.wave[:5]):
