@@ -116,14 +116,15 @@ def _add_physics(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fs-condition", choices=FS_CONDITIONS, default="second-order")
 
 
-def _add_resolution(p: argparse.ArgumentParser) -> None:
+def _add_resolution(p: argparse.ArgumentParser, steps: str, periods: str) -> None:
+    """Add the panel and time options; ``steps`` and ``periods`` name their defaults."""
     # None when not given: a time-domain option given chooses the time-domain path.
     p.add_argument("--scheme", choices=("backward1", "backward2"), default=None,
                    help="time differences: the paper's first-order or second-order (default)")
     p.add_argument("--steps-per-period", type=_positive(int), default=None,
-                   help=f"time steps per period ({OFFLINE_RUN.steps_per_period})")
+                   help=f"time steps per period ({steps})")
     p.add_argument("--periods", type=_positive(int), default=None,
-                   help=f"run length in periods ({OFFLINE_RUN.periods})")
+                   help=f"run length in periods ({periods})")
     p.add_argument("--panel-scale", type=_positive(float), default=1.0,
                    help="multiply every panel count (1 = the paper's 40 hull, 60 upstream)")
     p.add_argument("--fs-refinement", type=_positive(float), default=GridSpec.fs_refinement,
@@ -362,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
                         " the paper's method, then --periods must end before the reflected"
                         " waves return)")
     _add_physics(p)
-    _add_resolution(p)
+    _add_resolution(p, str(OFFLINE_RUN.steps_per_period), str(OFFLINE_RUN.periods))
     p.set_defaults(run=_coefficients)
 
     p = sub.add_parser("drift", help="mean second-order forces, reflection, transmission")
@@ -372,7 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="restrained, or free in sway and heave")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _add_physics(p)
-    _add_resolution(p)
+    _add_resolution(p, "those of drift.DRIFT_RUN", "per case, drift.drift_periods")
     # Drift needs the far field clean of the start-up transient and undamped by the step:
     # drift.DRIFT_RUN, as long as drift.drift_periods of each case unless --periods is
     # given; the panels are those of drift.DRIFT_GRID times --panel-scale.
