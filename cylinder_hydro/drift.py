@@ -63,6 +63,43 @@ DRIFT_GRID = GridSpec(n_hull=160, n_fs_upstream=300, domain_wavelengths=5.0, n_b
 #: is too small to move the settled drift (over 1.5 wavelengths it came back after
 #: 15-28 periods and moved the near field by 0.67 % at U = 0; docs/drift.md, section 9).
 DRIFT_ZONE = 2.5
+#: Least k_s h of the far free-surface panels h, k_s the short wave of the current
+#: (:func:`short_wavenumber`).  Finer panels carry it, and the discrete free surface then
+#: has a growing mode, whatever the time step: at Fn = 0.14, w0 sqrt(R/g) = 1.3
+#: (tau = 0.215) it grows 29.7 times a period at k_s h = 1.49 (300 panels, 150 or 300
+#: steps a period alike), 2.2 times at 1.86, and decays at 2.24 (docs/drift.md, section 4).
+SHORT_WAVE_PANEL = 2.1
+
+
+def short_wavenumber(omega_e: float, current: float, g: float) -> float:
+    """Wave number (rad/m) of the short wave carried with the current, inf at U = 0.
+
+    The larger root of (w - k |U|)^2 = g k: its phase runs against the current relative
+    to the water, slower than the current, so the stream sweeps it along.
+    """
+    if current == 0.0:
+        return math.inf
+    b = 2.0 * omega_e * abs(current) + g
+    return (b + math.sqrt(b * b - 4.0 * (current * omega_e) ** 2)) / (2.0 * current**2)
+
+
+def short_wave_grid(case: Case) -> GridSpec:
+    """``case.grid`` with its far free-surface panels no finer than :data:`SHORT_WAVE_PANEL`.
+
+    The far spacing is ``domain_wavelengths`` of the shorter outgoing wave over
+    ``n_fs_upstream`` (:func:`~cylinder_hydro.geometry.build_grid`); the panel count is
+    lowered to keep k_s h >= SHORT_WAVE_PANEL.  Only Fn = 0.14 at w0 sqrt(R/g) >= 1.2 of the
+    paper's cases needs it (tau >= 0.196, where the upstream wave shortens towards
+    tau = 1/4 and the grid, which follows it, with it).
+    """
+    grid = case.grid
+    k_s = short_wavenumber(case.omega_e, case.current, case.g)
+    if math.isinf(k_s):
+        return grid
+    k_up, k_down = outgoing_wavenumbers(case.omega_e, case.current, case.g)
+    side = grid.domain_wavelengths * 2.0 * math.pi / max(k_up, k_down)
+    most = max(4, math.floor(side * k_s / SHORT_WAVE_PANEL))
+    return replace(grid, n_fs_upstream=min(grid.n_fs_upstream, most))
 
 
 def drift_case(omega: float, fn: float, periods: int | None = None, **kw) -> Case:
@@ -70,12 +107,14 @@ def drift_case(omega: float, fn: float, periods: int | None = None, **kw) -> Cas
 
     :data:`DRIFT_GRID`, :data:`DRIFT_ZONE` and :data:`DRIFT_RUN` unless given as
     ``grid``, ``damping_zone`` and ``run`` (further keywords go to
-    :meth:`Case.nondimensional`); the run lasts ``periods``, by default
+    :meth:`Case.nondimensional`), the far free-surface panels capped by
+    :func:`short_wave_grid`; the run lasts ``periods``, by default
     :func:`drift_periods` of the case.
     """
     kw.setdefault("grid", DRIFT_GRID)
     kw.setdefault("damping_zone", DRIFT_ZONE)
     case = Case.nondimensional(omega, fn, run=kw.pop("run", DRIFT_RUN), **kw)
+    case = replace(case, grid=short_wave_grid(case))
     return replace(case, run=replace(case.run, periods=periods or drift_periods(case)))
 
 

@@ -87,6 +87,8 @@ class _Layout:
     dx_fs : scipy.sparse.csr_matrix
         x-derivative (1/m) of what is known on the free-surface panels alone, one-sided
         at the segment ends.
+    ds_hull : scipy.sparse.csr_matrix
+        Derivative (1/m) along the hull panels alone, one-sided at the waterlines.
     W_fs : np.ndarray
         Steady horizontal velocity (m/s) on z = 0 at the free-surface panels.
     H_fs : np.ndarray of shape (n_fs, 2, 2)
@@ -106,6 +108,7 @@ class _Layout:
     wl_Q: np.ndarray
     dx: sp.csr_matrix
     dx_fs: sp.csr_matrix
+    ds_hull: sp.csr_matrix
     W_fs: np.ndarray
     H_fs: np.ndarray
     dH: np.ndarray
@@ -128,6 +131,15 @@ class _Layout:
         dx_fs = sp.block_diag(
             [derivative_matrix(grid.midpoints[grid.index(name), 0], 1)
              for name in ("fs_up", "fs_down")]).tocsr()
+        # The discrete potential is not continuous at the waterline corner: the value each
+        # side extrapolates to the corner differs by a fraction of a panel times phi's
+        # gradient, so a difference across the corner errs by that over the panel size,
+        # which grows as the other side is refined.  The second derivatives there (the hull's
+        # Hessian, the free surface's phi_x in the mean potential's G) are taken on each
+        # side alone (docs/drift.md, section 2a).
+        lengths = model.pressure.lengths
+        ds_hull = derivative_matrix(
+            np.concatenate([[0.0], np.cumsum(0.5 * (lengths[1:] + lengths[:-1]))]), 1).tocsr()
         # Waterline points (upstream, downstream), the two free-surface panels next to each,
         # and the linear extrapolation weights onto the waterline.
         wl = np.concatenate([up[-2:], down[:2]])
@@ -141,7 +153,7 @@ class _Layout:
         return cls(
             fs=fs, up=up, down=down, wl=wl, wl_w=wl_w,
             at=np.array([np.flatnonzero(fs == i)[0] for i in wl]),
-            wl_factor=n_wl / (c / r), wl_W=wl_W, wl_Q=wl_Q, dx=dx, dx_fs=dx_fs,
+            wl_factor=n_wl / (c / r), wl_W=wl_W, wl_Q=wl_Q, dx=dx, dx_fs=dx_fs, ds_hull=ds_hull,
             W_fs=flow.velocity(fs_points)[:, 0], H_fs=flow.hessian(fs_points),
             dH=_hessian_gradient(flow, model.pressure.points, 1e-4 * r),
         )
@@ -169,9 +181,11 @@ def _state_primitives(model: TimeDomainModel, lay: _Layout) -> dict:
 
     The state is [phi(i), phi_n(i), phi(i-1), phi_n(i-1), ...] (2 L N columns,
     :meth:`~cylinder_hydro.stepper.Stepper.state`); phi_t by the scheme's backward
-    difference, grad phi on the hull = phi_s t + phi_n n.  Keys as :func:`_fields_of` reads.
+    difference, grad phi on the hull = phi_s t + phi_n n ("grad_own" with phi_s from the hull
+    panels alone, for the Hessian); x-derivatives on the free surface from its panels alone.
+    Keys as :func:`_fields_of` reads.
     """
-    P, fs, wl, dx = model.pressure, lay.fs, lay.wl, lay.dx
+    P, fs, wl = model.pressure, lay.fs, lay.wl
     n, levels = model.grid.size, model.operators.levels
     dt1 = np.asarray(model.operators.dt1, float)
     hull_cols = np.arange(n)[model.hull_rows]
@@ -187,13 +201,16 @@ def _state_primitives(model: TimeDomainModel, lay: _Layout) -> dict:
     t, nrm = P.tangents, P.normals
     diag = sp.diags
     phi_s, ds_phi_t, phin = P.ds @ phi0, P.ds @ phi_t, phin0[hull_cols]
+    own_s = lay.ds_hull @ phi0[hull_cols]  # phi_s of the hull's own values
+    fs_x = lay.dx_fs @ phi0[fs]
     return {
         "grad": [diag(t[:, i]) @ phi_s + diag(nrm[:, i]) @ phin for i in range(2)],
+        "grad_own": [diag(t[:, i]) @ own_s + diag(nrm[:, i]) @ phin for i in range(2)],
         "grad_t": [diag(t[:, i]) @ ds_phi_t + diag(nrm[:, i]) @ phin_t[hull_cols]
                    for i in range(2)],
-        "wl_t": phi_t[wl], "wl_x": dx[wl] @ phi0,
-        "fs_t": phi_t[fs], "fs_x": dx[fs] @ phi0, "fs_z": phin0[fs],
-        "fs_zt": phin_t[fs], "fs_xz": lay.dx_fs @ phin0[fs], "fs_xt": dx[fs] @ phi_t,
+        "wl_t": phi_t[wl], "wl_x": fs_x[lay.at],
+        "fs_t": phi_t[fs], "fs_x": fs_x, "fs_z": phin0[fs],
+        "fs_zt": phin_t[fs], "fs_xz": lay.dx_fs @ phin0[fs], "fs_xt": lay.dx_fs @ phi_t[fs],
     }
 
 
@@ -213,7 +230,8 @@ def _incident_primitives(n_hull: int, lay: _Layout) -> dict:
 
     h, w_part, f_part = (slice(0, n_hull), slice(n_hull, n_hull + n_wl),
                          slice(n_hull + n_wl, None))
-    return {"grad": [key("x", h), key("z", h)], "grad_t": [key("xt", h), key("zt", h)],
+    return {"grad": [key("x", h), key("z", h)], "grad_own": [key("x", h), key("z", h)],
+            "grad_t": [key("xt", h), key("zt", h)],
             "wl_t": key("t", w_part), "wl_x": key("x", w_part),
             "fs_t": key("t", f_part), "fs_x": key("x", f_part), "fs_z": key("z", f_part),
             "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part), "fs_xt": key("xt", f_part)}
@@ -239,13 +257,11 @@ def _fields_of(f: dict, model: TimeDomainModel, lay: _Layout,
     tn = np.einsum("pi,pj->pij", t, nrm)
     tt_nn_v = np.einsum("pij,pj->pi", tt_nn, V)
     tn_nt_v = np.einsum("pij,pj->pi", tn + tn.transpose(0, 2, 1), V)
-    d_ds = derivative_matrix(
-        np.concatenate([[0.0], np.cumsum(0.5 * (P.lengths[1:] + P.lengths[:-1]))]), 1)
     gx, gz = f["grad"]
     zeta = [-(sp.csr_matrix(w) @ (f["wl_t"][2 * j : 2 * j + 2]
                                   + wl_W[j, 0] * f["wl_x"][2 * j : 2 * j + 2])) / g
             for j, w in enumerate(wl_w)]
-    ht = [d_ds @ gx, d_ds @ gz]  # H t
+    ht = [lay.ds_hull @ g_own for g_own in f["grad_own"]]  # H t
     a = diag(t[:, 0]) @ ht[0] + diag(t[:, 1]) @ ht[1]
     b = diag(nrm[:, 0]) @ ht[0] + diag(nrm[:, 1]) @ ht[1]
     grad_p1 = [-rho * (f["grad_t"][i] + diag(H[:, i, 0]) @ gx

@@ -151,7 +151,10 @@ def _plain_second_order_force(force, model, wave, t, X):
     grad_t = ((P.ds @ phi_t)[:, None] * t_hat + phin_t[:, None] * n_hat
               + np.column_stack([d["xt"], d["zt"]]))
     s = np.concatenate([[0.0], np.cumsum(0.5 * (P.lengths[1:] + P.lengths[:-1]))])
-    Ht = np.gradient(grad, s, axis=0, edge_order=2)  # H t, H symmetric and traceless
+    # H t, H symmetric and traceless, from grad phi with phi_s of the hull panels alone.
+    grad_own = (np.gradient(st.phi[0, rows], s, edge_order=2)[:, None] * t_hat
+                + st.phin[0, rows][:, None] * n_hat + np.column_stack([d["x"], d["z"]]))
+    Ht = np.gradient(grad_own, s, axis=0, edge_order=2)
     a, b = np.sum(Ht * t_hat, axis=1), np.sum(Ht * n_hat, axis=1)
     tt = np.einsum("pi,pj->pij", t_hat, t_hat) - np.einsum("pi,pj->pij", n_hat, n_hat)
     tn = np.einsum("pi,pj->pij", t_hat, n_hat)
@@ -172,22 +175,6 @@ def _plain_second_order_force(force, model, wave, t, X):
                                 + np.einsum("pi,pik,k->p", V, dH, X)) @ weights,
     }
     c = model.spec.hull.half_beam
-    zr = []
-    for side, sign in ((model.grid.index("fs_up")[-2:], -1.0),
-                       (model.grid.index("fs_down")[:2], 1.0)):
-        xs = model.grid.midpoints[side, 0]
-        w = fornberg_weights(sign * c, xs, 0)
-        dw = wave.derivatives(xs, 0 * xs, t)
-        phi_x = (force._dx @ st.phi[0])[side] + dw["x"]
-        W, Q = [], []
-        for delta in (0.01 * c, 0.02 * c):
-            pt = np.array([[sign * (c + delta), 0.0]])
-            W.append(model.flow.velocity(pt)[0, 0])
-            Q.append((model.flow.velocity(pt) @ model.flow.hessian(pt)[0])[0])
-        zeta = -(w @ (phi_t[side] + dw["t"]) + (2 * W[0] - W[1]) * (w @ phi_x)) / g
-        zr.append(zeta - X[1] - X @ (2 * Q[0] - Q[1]) / g)
-    n_wl = -np.array([[-c, -model.spec.hull.centre_z], [c, -model.spec.hull.centre_z]])
-    terms["waterline"] = 0.5 * rho * g * np.array(zr) ** 2 @ (n_wl / c)
     fs = model.grid.free_surface
     x = model.grid.midpoints[fs, 0]
     up, down = model.grid.index("fs_up"), model.grid.index("fs_down")
@@ -196,6 +183,24 @@ def _plain_second_order_force(force, model, wave, t, X):
         return np.concatenate([np.gradient(f[:len(up)], x[:len(up)], edge_order=2),
                                np.gradient(f[len(up):], x[len(up):], edge_order=2)])
 
+    phi_x, phi_xt = np.zeros(model.grid.size), np.zeros(model.grid.size)
+    phi_x[fs], phi_xt[fs] = d_dx(st.phi[0, fs]), d_dx(phi_t[fs])
+    zr = []
+    for side, sign in ((model.grid.index("fs_up")[-2:], -1.0),
+                       (model.grid.index("fs_down")[:2], 1.0)):
+        xs = model.grid.midpoints[side, 0]
+        w = fornberg_weights(sign * c, xs, 0)
+        dw = wave.derivatives(xs, 0 * xs, t)
+        phi_x_side = phi_x[side] + dw["x"]
+        W, Q = [], []
+        for delta in (0.01 * c, 0.02 * c):
+            pt = np.array([[sign * (c + delta), 0.0]])
+            W.append(model.flow.velocity(pt)[0, 0])
+            Q.append((model.flow.velocity(pt) @ model.flow.hessian(pt)[0])[0])
+        zeta = -(w @ (phi_t[side] + dw["t"]) + (2 * W[0] - W[1]) * (w @ phi_x_side)) / g
+        zr.append(zeta - X[1] - X @ (2 * Q[0] - Q[1]) / g)
+    n_wl = -np.array([[-c, -model.spec.hull.centre_z], [c, -model.spec.hull.centre_z]])
+    terms["waterline"] = 0.5 * rho * g * np.array(zr) ** 2 @ (n_wl / c)
     phin_x = np.zeros(model.grid.size)
     phin_x[fs] = d_dx(st.phin[0, fs])
     # The set-up strip: zeta0 (p2 + X . grad p1 + zeta_r dp1/dz) at each waterline.
@@ -208,11 +213,11 @@ def _plain_second_order_force(force, model, wave, t, X):
         pts = np.column_stack([xs, 0 * xs])
         Wx, Hs = model.flow.velocity(pts)[:, 0], model.flow.hessian(pts)
         Pzz = Hs[:, 1, 1]
-        px_side = (force._dx @ st.phi[0])[side] + dw["x"]
+        px_side = phi_x[side] + dw["x"]
         pz_side = st.phin[0, side] + dw["z"]
         px, pz = w @ px_side, w @ pz_side
         # grad p1 = -rho (r, q) at the waterline (grad Phi = 0 there).
-        r = w @ ((force._dx @ phi_t)[side] + dw["xt"] + Hs[:, 0, 0] * px_side
+        r = w @ (phi_xt[side] + dw["xt"] + Hs[:, 0, 0] * px_side
                  + Hs[:, 0, 1] * pz_side)
         q = w @ (np.tensordot(dt1, st.phin[: len(dt1), side], axes=1) + dw["zt"]
                  + Wx * (phin_x[side] + dw["xz"]) + Pzz * (st.phin[0, side]
@@ -230,7 +235,7 @@ def _plain_second_order_force(force, model, wave, t, X):
     df = wave.derivatives(x, 0 * x, t)
     pts = np.column_stack([x, 0 * x])
     W, Pzz = model.flow.velocity(pts)[:, 0], model.flow.hessian(pts)[:, 1, 1]
-    px = (force._dx @ st.phi[0])[fs] + df["x"]
+    px = phi_x[fs] + df["x"]
     pz = st.phin[0, fs] + df["z"]
     pzt = np.tensordot(dt1, st.phin[: len(dt1), fs], axes=1) + df["zt"]
     pxz = phin_x[fs] + df["xz"]
