@@ -115,10 +115,11 @@ def test_forced_sway_in_current_radiates_the_work_done(fn):
 def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
     # 2.9 / 2.8 / 2.4 times the flux at Fn = 0.035 / 0.07 / 0.14 if the mean potential's
     # free-surface data drop G at the waterline (a spurious source there) or keep the
-    # corner's net flux q, whose force is rho U q; SecondOrderForce keeps G one-sided and
-    # takes q off (docs/drift.md section 9).  Measured near/far 0.975 at Fn = 0.07
-    # (gap 0.0016 of 1/2 rho g per m^2 of sway); 0.962 / 0.974 / 0.973 at Fn = -0.07 /
-    # 0.035 / 0.14 with zones of 1.5 wavelengths.
+    # corner's net flux q, whose force is rho U q; SecondOrderForce keeps G one-sided, takes
+    # no difference across the corner and takes q off (docs/drift.md sections 2a, 9).
+    # Measured near/far 0.987 at Fn = 0.07 (1.071 without taking q off); 0.962 / 0.974 /
+    # 0.973 at Fn = -0.07 / 0.035 / 0.14 with zones of 1.5 wavelengths and differences
+    # across the corner.
     near, far, _ = _forced(fn, 0.8, "sway")
     assert abs(far) > 0.02
     assert near == pytest.approx(far, rel=0.05)
@@ -127,9 +128,9 @@ def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
 @pytest.mark.slow
 @pytest.mark.parametrize("grid", [(("n_hull", 320),), (("fs_refinement", 8.0),)])
 def test_forced_sway_near_field_meets_the_flux_on_finer_corner_grids(grid):
-    # The corner's mass imbalance moves with the panels there (net flux -0.42 of the data
-    # on the drift grid, -0.75 with twice the hull panels, +0.05 with panels at the
-    # waterline twice as fine); once conservation is imposed the near field does not
-    # (measured 0.0630 / 0.0626 / 0.0642 against the fluxes 0.0638 / 0.0637 / 0.0640).
+    # The corner's mass imbalance moves with the panels there (net flux 5.3 % of the hull's
+    # inflow on the drift grid, 7.2 % with twice the hull panels, 4.6 % with panels at the
+    # waterline twice as fine); once conservation is imposed the near field hardly does
+    # (measured near/far 0.987 / 0.984 / 0.992, docs/drift.md section 2a).
     near, far, _ = _forced(0.07, 0.8, "sway", grid)
     assert near == pytest.approx(far, rel=0.05)
