@@ -73,8 +73,9 @@ def _growth_per_period(n_fs: int, steps_per_period: int = 150, periods: int = 6)
 def test_fine_far_panels_grow_whatever_the_time_step():
     # The drift grid's 300 panels (k_s h = 1.49): measured 29.7 and 29.9 times a period
     # with 150 and 300 steps a period, so not the time stepping; 240 panels (k_s h = 1.86)
-    # 2.2 times; the capped grid (213 panels, k_s h = 2.1) stays bounded (measured 0.94
-    # over periods 8-11, 1.02 in one period: the neutral modes and the transient).
+    # 2.04 times; the capped grid (213 panels, k_s h = 2.1) 1.024 (1.023 over periods
+    # 9-12), within what a run that settles shows from the same start (Fn = 0.14,
+    # w0 = 1.0: 0.96-1.05 a period over periods 3-12).
     fine = _growth_per_period(DRIFT_GRID.n_fs_upstream)
     assert fine > 10.0
     assert _growth_per_period(DRIFT_GRID.n_fs_upstream, 300) == pytest.approx(fine, rel=0.1)
