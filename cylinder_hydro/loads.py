@@ -565,7 +565,9 @@ class _Slot:
             else:
                 self.start_clock, self.start_fade = leader.start_clock, leader.start_fade
             start = start_weight(self.start_clock / self.start_fade)
-            force = self.body.step(model, force, follow, gain, start)
+            # Past its ramp a following body moves freely, tied to the leader's.
+            force = self.body.step(model, force, follow, gain, start,
+                                   follow is not None and gain == 1.0)
             self.X, self.X_dot = self.body.position, self.body.velocity
         second = self.second_order.instantaneous(values[m:], 0.0, self.X, self.X_dot)
         return force, second

@@ -196,27 +196,12 @@ def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
     assert np.all(ratio <= 4.0), ratio
 
 
-def _without_low_frequencies(error, t, w_low):
-    """Return ``error`` (len(t), m) less its least-squares fit by low frequencies.
-
-    The fit is by 1, t and the harmonics of the record below w_low (rad/s): what is left
-    is the error's content in the wave band.
-    """
-    span = t[-1] - t[0]
-    w = 2 * math.pi / span * np.arange(1, int(w_low * span / (2 * math.pi)) + 1)
-    basis = np.column_stack([np.ones_like(t), t - t.mean(), np.cos(np.outer(t, w)),
-                             np.sin(np.outer(t, w))])
-    return error - basis @ np.linalg.lstsq(basis, error, rcond=None)[0]
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("latency", [0.0, 2.24])
 def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
-    # The free sway has no restoring and, at zero frequency, no damping: the impulses of
-    # the start and of each hand-over between models set it drifting and wandering at
-    # frequencies far below the sea's (docs/irregular.md), a mode no RAO holds. Its
-    # content below 0.3 of the peak (the sea lies in 0.45-1.75) is left out of the sway
-    # score; heave, with its restoring, is scored whole.
+    # The whole motion, sway included: the slow mode of the free sway (no restoring) is
+    # centred and tied across hand-overs (cylinder_hydro.body_motion), so what the start
+    # and the retunings leave of it is scored with the rest.
     tp = 2.24
     comps, eta = _sea(tp, 3.3, 1, 100.0)
     scored = _scored(_run(eta, body="free", latency=latency))
@@ -224,10 +209,7 @@ def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
     t = np.array([o.time for o in scored])
     motion = np.array([o.motion.position for o in scored])
     raos = _transfer(np.array([c.w0 for c in comps]), ("rao_sway", "rao_heave"))
-    reference = _superposition(comps, t, raos)
-    error = motion - reference
-    error[:, 0] = _without_low_frequencies(error[:, [0]], t, 0.3 * 2 * math.pi / tp)[:, 0]
-    nrms, ratio = _errors(reference + error, reference)
+    nrms, ratio = _errors(motion, _superposition(comps, t, raos))
     assert np.all(nrms <= (0.10 if latency == 0.0 else 0.02)), nrms
     assert np.all(ratio <= 4.0), ratio
 
