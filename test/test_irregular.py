@@ -201,7 +201,7 @@ def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
     pytest.param(0.0, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
         "measured: sway 12.4 % (limit 10 %), a slow offset of about 1 mm at latency 0"))),
     pytest.param(2.24, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-        "measured: sway 3.9 % (limit 2 %), slow excursions of up to 0.6 mm after hand-overs"))),
+        "measured: sway 3.7 % (limit 2 %), slow excursions of up to 0.55 mm after hand-overs"))),
 ])
 def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
     # The whole motion, sway included: the slow mode of the free sway (no restoring) is
