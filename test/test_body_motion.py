@@ -4,7 +4,7 @@ The coupling rests on the step being linear in the body condition: the level ste
 with the incident forcing alone, corrected by the precomputed response to the motion,
 is the level stepped with both. And each free step's motion satisfies M X'' + R X = F
 with the force it returns, less the sway centrings' low-passed dampers (and the start
-spring) of cylinder_hydro.body_motion.
+spring, or the tie to a leader's motion) of cylinder_hydro.body_motion.
 """
 
 import copy
