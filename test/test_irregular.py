@@ -287,6 +287,19 @@ def test_irregular_sea_in_current_matches_offline_exciting_forces(latency, reque
     assert np.all(ratio <= 4.0), ratio
 
 
+def _without_low_frequencies(error, t, w_low):
+    """Return ``error`` (len(t), m) less its least-squares fit by low frequencies.
+
+    The fit is by 1, t and the harmonics of the record below w_low (rad/s): what is left
+    is the error's content in the wave band.
+    """
+    span = t[-1] - t[0]
+    w = 2 * math.pi / span * np.arange(1, int(w_low * span / (2 * math.pi)) + 1)
+    basis = np.column_stack([np.ones_like(t), t - t.mean(), np.cos(np.outer(t, w)),
+                             np.sin(np.outer(t, w))])
+    return error - basis @ np.linalg.lstsq(basis, error, rcond=None)[0]
+
+
 @pytest.mark.slow
 def test_irregular_sea_free_body_in_current_matches_offline_raos():
     # Fn = 0.1 at a latency of one peak period: the motion against the superposition of
