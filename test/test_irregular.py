@@ -306,7 +306,7 @@ def test_irregular_sea_free_body_in_current_matches_offline_raos():
     # eq. (12)'s RAOs from offline solve_case (A, B and exciting force of one model per
     # encounter frequency), on 31 frequencies across the sea and 11 more between them
     # across the heave resonance (on 16 alone the interpolation there is 6.5 % off).
-    # Sway scored above 0.3 of the peak, as at U = 0. Measured: 1.0 % (sway), 1.6 %
+    # Sway scored above 0.3 of the peak (whole at U = 0). Measured: 1.0 % (sway), 1.6 %
     # (heave), max/rms 2.7; at latency 0, 10.7 % and 9.5 % (docs/irregular.md).
     from cylinder_hydro.coefficients import Case, solve_case
     from cylinder_hydro.model import TimeDomainModel
