@@ -43,15 +43,15 @@ def _transfer(w, attrs=("exciting_force_sway", "exciting_force_heave")):
     return np.array(out)
 
 
-def _run(eta, body="fixed", latency=0.0, max_components=4):
-    """Step an estimator through the elevation samples; return its outputs."""
+def _run(eta, body="fixed", latency=0.0, max_components=4, current=0.0):
+    """Step an estimator through the elevation samples at ``current`` (m/s); its outputs."""
     config = EstimatorConfig(time_step=DT, max_components=max_components, latency=latency,
                              body=body)
     outputs = []
     with WaveLoadEstimator(config) as est:
         for value in eta:
             est.wait_for_workers()  # as real time gives the workers time: outputs unchanged
-            outputs.append(est.step(float(value), 0.0))
+            outputs.append(est.step(float(value), current))
     return outputs
 
 
@@ -272,13 +272,7 @@ def test_irregular_sea_in_current_matches_offline_exciting_forces(latency, reque
     grid = np.linspace(w_e.min(), w_e.max(), 16)
     F = offline_exciting_forces(grid, U)
     H = np.array([np.interp(w_e, grid, f.real) + 1j * np.interp(w_e, grid, f.imag) for f in F])
-    config = EstimatorConfig(time_step=DT, max_components=4, latency=latency)
-    outputs = []
-    with WaveLoadEstimator(config) as est:
-        for value in eta:
-            est.wait_for_workers()
-            outputs.append(est.step(float(value), U))
-    scored = _scored(outputs)
+    scored = _scored(_run(eta, latency=latency, current=U))
     t = np.array([o.time for o in scored])
     a = np.array([c.amplitude * np.exp(1j * c.phase) for c in comps])
     reference = np.einsum("jk,k,tk->tj", H, a, np.exp(1j * np.outer(t, w_e))).real
@@ -326,13 +320,7 @@ def test_irregular_sea_free_body_in_current_matches_offline_raos():
         raos.append(EquationsOfMotion.from_coefficients(solve_case(case, model), model).rao())
     H = np.array([np.interp(w_e, grid, r.real) + 1j * np.interp(w_e, grid, r.imag)
                   for r in np.array(raos).T])
-    config = EstimatorConfig(time_step=DT, max_components=4, latency=tp, body="free")
-    outputs = []
-    with WaveLoadEstimator(config) as est:
-        for value in eta:
-            est.wait_for_workers()
-            outputs.append(est.step(float(value), U))
-    scored = _scored(outputs)
+    scored = _scored(_run(eta, body="free", latency=tp, current=U))
     assert len(scored) >= round(30.0 / DT)
     t = np.array([o.time for o in scored])
     a = np.array([c.amplitude * np.exp(1j * c.phase) for c in comps])
