@@ -219,13 +219,12 @@ _PREDICTOR_MIN_TAPS = 10
 #: there, so that an estimate of the band-limited elevation passes little of it.
 _PREDICTOR_STOP_WEIGHT = 1e-2
 #: The ridges generalised cross-validation chooses from, relative to the mean diagonal of
-#: the normal equations: half decades from 10^-4.5, a measurement noise of 0.56 % of the
+#: the normal equations: half decades from 1e-4, a measurement noise of 1 % of the
 #: record's rms, which a noise-free record would not ask for but which bounds the
 #: forecast of waves the record does not hold (docs/irregular.md), to 0.1.
-_PREDICTOR_RIDGES = tuple(10.0 ** (k / 2) for k in range(-9, -1))
-#: Frequency shift of the predictor's fit copies over the peak frequency (fit_predictor):
-#: a frequency shift of up to about this is forecast as the record's own.
-PREDICTOR_SPREAD = 0.07
+_PREDICTOR_RIDGES = tuple(10.0 ** (k / 2) for k in range(-8, -1))
+#: Frequency shift of the predictor's fit copies over the peak frequency (fit_predictor).
+PREDICTOR_SPREAD = 0.035
 
 
 @dataclass(frozen=True)

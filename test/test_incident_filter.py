@@ -90,8 +90,8 @@ def test_predictor_is_exact_for_a_regular_wave():
     w_top = band(W_TUNE, 0.0, G)[1]
     P = fit_predictor(eta[:-horizon], horizon, DT, 0.1, w_top)
     assert P.horizon == horizon and P.back == P.matrix.shape[1]
-    # The last samples and 3 s ahead within 1 % of the amplitude (0.22 % measured: the
-    # ridge's floor, a noise of 0.56 % of the record's rms, costs that much).
+    # The last samples and 3 s ahead within 1 % of the amplitude (0.6 % measured: the
+    # ridge's floor, a noise of 1 % of the record's rms, costs that much).
     np.testing.assert_allclose(_estimates(P, eta[:-horizon]), eta[-horizon - P.back:],
                                atol=0.01 * 0.1)
     with pytest.raises(ValueError, match="too few"):
@@ -101,8 +101,8 @@ def test_predictor_is_exact_for_a_regular_wave():
 def test_forecast_of_a_shifted_sea_is_bounded():
     # Fitted on an 8-tone sea, applied to the same sea with every frequency shifted by
     # 7 % (a current step of 0.25 m/s shifts them by 4-7 %): the forecast at every offset
-    # up to the horizon has at most 1.5 times the record's rms (1.03 and 1.03 measured),
-    # and up to 1 s ahead it is within 15 % of the record's rms (1.8 % and 4.4 %).
+    # up to the horizon has at most 1.5 times the record's rms (1.04 and 1.42 measured),
+    # and up to 1 s ahead it is within 15 % of the record's rms (5 % and 11 %).
     wp = 2 * np.pi / 2.5
     comps = ws.jonswap(0.2, 2.5, 3.3, 8, 0.8 * wp, 1.5 * wp, seed=0)
     t = DT * np.arange(1600)
@@ -124,8 +124,8 @@ def test_band_limited_estimates_pass_little_above_the_band():
     # A noisy irregular record: the predictor's estimates are filters of the stream.
     # Above twice the kernels' band, where the record holds only its measurement noise,
     # the estimates of the last samples, where data and forecast join, pass at most half
-    # of it (0.38 measured), where the data itself would pass it all; the forecasts,
-    # which the kernels weigh less the further ahead, up to 2.44 times (at most 2.5).
+    # of it (0.36 measured), where the data itself would pass it all; the forecasts,
+    # which the kernels weigh less the further ahead, up to 2.2 times (at most 2.5).
     wp = 2 * np.pi / 2.24
     comps = ws.jonswap(0.1, 2.24, 3.3, 200, 0.45 * wp, 1.75 * wp, seed=1)
     eta = ws.elevation(comps, DT * np.arange(800))

@@ -301,7 +301,7 @@ def _slow_sway(t, x, w):
 @pytest.mark.parametrize('fn', [
     pytest.param(0.0, marks=pytest.mark.xfail(
         strict=True, raises=AssertionError,
-        reason='measured: heave 0.51 % off the RAO (limit 0.5 %) with the band-limited'
+        reason='measured: heave 0.77 % off the RAO (limit 0.5 %) with the band-limited'
                ' elevation forecast at latency 0')),
     0.07,
 ])
@@ -334,8 +334,7 @@ def test_free_body_motion_matches_the_rao(fn):
     x_hat = coef[1] - 1j * coef[2]
     _, v_hat = harmonic_fit(t[chosen], v[chosen], w)
     ratio = x_hat / (amplitude * np.exp(1j * phase)) / rao
-    # U = 0 within 0.5 % (the steady centring's stiffness is 1.4 % of M w^2: 0.38 % more
-    # sway amplitude measured, 0.68 % at Fn = 0.07); in current the
+    # U = 0 within 0.5 % (the steady centring costs 0.16 % in sway); in current the
     # heave's 1.7 % is eq. (12)'s fitted coefficients' (docs/irregular.md).
     np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.005 if fn == 0.0 else 0.02)
     np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.01 if fn == 0.0 else 0.02)
