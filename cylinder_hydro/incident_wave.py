@@ -98,8 +98,8 @@ class WaveIdentifier:
                 self._fit_ready_at = n + self._delay_steps
             else:
                 warnings.append("spectral decomposition still running: update skipped")
-        job = self._fit_job
-        if job is not None and n >= self._fit_ready_at:
+        job = self.due(n)
+        if job is not None:
             self._fit_job = None  # job.result() waits for it if it is not done
             try:
                 self._spectral = job.result()

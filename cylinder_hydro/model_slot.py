@@ -235,6 +235,11 @@ def model_spans(pool: ModelPool) -> list[int]:
     return [s.span for s in (pool.active, pool.pending) if s is not None]
 
 
+def _own_window(window: np.ndarray | None, span: int, slot: ModelSlot) -> np.ndarray | None:
+    """Return the part of a window of ``span`` samples a side that ``slot``'s kernels read."""
+    return None if window is None else window[span - slot.span:span + slot.span + 1]
+
+
 def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
     """Step the pool's active and pending slots by one sample; blend the pending one in.
 
@@ -248,14 +253,14 @@ def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
     span = max(model_spans(pool), default=0)
     window = elevation.window(span, span) if span else None
     if active is not None:
-        own = None if window is None else window[span - active.span:span + active.span + 1]
+        own = _own_window(window, span, active)
         band_top = active.band_top
         force, second = active.step(own)
         key = active.key
         ready, age = own is not None and active.ramped, active.age
         X, X_dot = active.X, active.X_dot
     if pending is not None:
-        own = None if window is None else window[span - pending.span:span + pending.span + 1]
+        own = _own_window(window, span, pending)
         # A free body follows the output's motion until it is blended in.
         leader = active if active is not None and pool.blend_weight(pending) == 0.0 \
             else None
