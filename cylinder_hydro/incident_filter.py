@@ -422,6 +422,9 @@ class ElevationWindow:
         self._old: Predictor | None = None
         self._new: Predictor | None = None
         self._fading = 0  # samples into the cross-fade
+        # (id(left), id(P)) -> (left, P, left @ A_P) of `coefficients`, while P is in use
+        # (the identities held, so that an id is not reused while its entry lives).
+        self._fused: dict[tuple[int, int], tuple] = {}
 
     def push(self, eta: float) -> None:
         """Append one sample (m)."""
@@ -457,6 +460,7 @@ class ElevationWindow:
             self._old = self._new
         self._new = P
         self._fading = 0
+        self._fused = {k: v for k, v in self._fused.items() if v[1] is P or v[1] is self._old}
 
     def _blend(self) -> Predictor:
         """Return the predictor in use now: old and new mixed by the cross-fade's progress.
@@ -481,57 +485,94 @@ class ElevationWindow:
             out[data, back - 1 - data] += weight
         return Predictor(out, back, ridge)
 
+    def _terms(self, past: int, future: int) -> tuple | None:
+        """Return ((predictor or None, weight), ...) the window mixes, or None before it exists.
+
+        None before sample m - past has arrived (m = count - 1 - latency), or while
+        samples beyond the newest are needed and no predictor has been set.
+        """
+        m_end = self._end - self.latency  # buffer index one past m
+        if self.count - self.latency - past < 1 or m_end - past - 1 < 0:
+            return None
+        if future <= self.latency:
+            return ((None, 1.0),)
+        new, old, b = self._new, self._old, self._fading / self.fade
+        if new is None:
+            return None
+        return ((new, b), (old, 1.0 - b)) if old is not None and b < 1.0 else ((new, 1.0),)
+
+    def available(self, past: int, future: int) -> bool:
+        """Whether :meth:`window` (past, future) exists at this sample."""
+        return self._terms(past, future) is not None
+
     def window(self, past: int, future: int) -> np.ndarray | None:
         """Return eta[m - past .. m + future] (m) for m = count - 1 - latency, or None.
 
         None before sample m - past has arrived, or while samples beyond the newest are
         needed and no predictor has been set.  Those samples, and the last ones received,
         come from the predictor (zero beyond its horizon, which a model built after the
-        fit may exceed until the next one).
+        fit may exceed until the next one); during a cross-fade the old and the new
+        predictor's windows are mixed, which is the mixed predictor's (it is linear).
         """
-        m_end = self._end - self.latency  # buffer index one past m
-        if self.count - self.latency - past < 1 or m_end - past - 1 < 0:
+        n = past + future + 1
+        return self.coefficients(np.eye(n), past, future)
+
+    def coefficients(self, left: np.ndarray, past: int, future: int,
+                     first: int = 0) -> np.ndarray | None:
+        """Return left @ window(past, future)[first:first + w] through fused products.
+
+        ``left`` (k, w) is a fixed matrix on rows ``first`` .. ``first`` + w - 1 of the
+        window (a model's kernel factors' ``taps``, on its own span within the window of
+        the longest span stepped).  Its product with each predictor in use
+        (:func:`window_operator`) is formed at its first use and kept while that
+        predictor is, so that a step is one product with the newest samples per
+        predictor in the cross-fade.  None when :meth:`window` is.
+        """
+        terms = self._terms(past, future)
+        if terms is None:
             return None
-        known = min(future, self.latency)
-        out = np.empty(past + future + 1)
-        start = m_end - 1 - past
-        out[:past + 1 + known] = self._buffer[start:m_end + known]
-        missing = future - known
-        if missing > 0 and self._new is None:
-            return None
-        if missing > 0:
-            # The newest sample is at index past + known of the window; during a
-            # cross-fade the old and the new predictor's estimates are mixed, which is the
-            # mixed predictor's estimate (it is linear) without forming that matrix.
-            newest = past + known
-            new, old, b = self._new, self._old, self._fading / self.fade
-            mixed = ((new, b), (old, 1.0 - b)) if old is not None and b < 1.0 \
-                else ((new, 1.0),)
-            back = max(P.back for P, _ in mixed)
-            first = max(0, newest - (back - 1))
-            data = out[first:newest + 1].copy()
-            out[first:] = 0.0
-            for P, weight in mixed:
-                # Behind its own rows a predictor gives the data itself (`_blend`).
-                covered = self._add_estimates(P, weight, out, newest)
-                out[first:covered] += weight * data[:covered - first]
+        out, buffer, end = None, self._buffer, self._end
+        for P, weight in terms:
+            key = (id(left), id(P), past, future, first)
+            fused = self._fused.get(key)
+            if fused is None or fused[0] is not left or fused[1] is not P:
+                fused = (left, P, *window_operator(left, P, self.latency, past, future, first))
+                if P is not None:  # without a predictor the operator is a view of left
+                    self._fused[key] = fused
+            M, lag = fused[2], fused[3]
+            term = M @ buffer[end - lag - M.shape[1]:end - lag]
+            if out is None:
+                out = term if weight == 1.0 else weight * term
+            else:
+                out += weight * term
         return out
 
-    def _add_estimates(self, P: Predictor, weight: float, out: np.ndarray,
-                       newest: int) -> int:
-        """Add ``weight`` times P's estimates (m) to ``out``, whose newest sample is at ``newest``.
 
-        Rows of P for offsets -(back - 1) .. horizon from the newest sample, those that
-        fall in the window; returns the index of the first.
-        """
-        taps = P.matrix.shape[1]
-        # Contiguous, newest first: a reversed view would keep the product off BLAS.
-        recent = self._buffer[self._end - taps:self._end][::-1].copy()
-        first = max(0, newest - (P.back - 1))
-        last = min(len(out), newest + P.horizon + 1)
-        row = P.back - 1 - newest
-        estimates = P.matrix[first + row:last + row] @ recent
-        if weight != 1.0:
-            estimates *= weight
-        out[first:last] += estimates
-        return first
+def window_operator(left: np.ndarray, P: Predictor | None, latency: int, past: int,
+                    future: int, first: int = 0) -> tuple[np.ndarray, int]:
+    """Return (left @ A, lag): A maps the newest samples to :meth:`ElevationWindow.window`.
+
+    The window eta[m - past .. m + future] (m), m the newest sample less ``latency``, is
+    A @ eta_tail, eta_tail the newest samples (m, oldest first) but the ``lag`` newest:
+    the data up to the newest sample, the rows P estimates (offsets -(P.back - 1) ..
+    P.horizon from the newest, on its taps newest first) replacing the last ones
+    received and the samples ahead, zero beyond its horizon.  P is None when no sample
+    ahead is needed (``future`` <= ``latency``): A is then a selection, and the result
+    a view of ``left``.  ``left`` (k, w) multiplies the window's rows ``first`` ..
+    ``first`` + w - 1; the result is formed on A's structure, without A.
+    """
+    k, w = left.shape
+    if P is None:  # the newest sample is latency - future >= 0 beyond the window's end
+        return left, past + latency - (first + w - 1)
+    newest = past + latency  # index of the newest sample in the window
+    n, taps = past + future + 1, P.matrix.shape[1]
+    full = np.zeros((k, n))
+    full[:, first:first + w] = left
+    start = max(0, newest - (P.back - 1))
+    last = min(n, newest + P.horizon + 1)
+    L = max(newest + 1, taps)
+    out = np.zeros((k, L))
+    out[:, L - 1 - newest:L - 1 - newest + start] = full[:, :start]  # data behind P's rows
+    row = P.back - 1 - newest
+    out[:, L - taps:] += (full[:, start:last] @ P.matrix[start + row:last + row])[:, ::-1]
+    return out, 0

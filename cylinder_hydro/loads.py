@@ -88,7 +88,7 @@ import math
 import time
 from collections import deque
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -292,8 +292,7 @@ class EstimatorConfig:
         return Physics(self.density, self.gravity, self.hull)
 
 
-@dataclass(frozen=True)
-class Motion:
+class Motion(NamedTuple):
     """Body motion at a step (free body).
 
     Attributes
@@ -308,8 +307,7 @@ class Motion:
     velocity: np.ndarray
 
 
-@dataclass(frozen=True)
-class Diagnostics:
+class Diagnostics(NamedTuple):
     """How one step went.
 
     Attributes
@@ -369,9 +367,8 @@ class Diagnostics:
     errors: tuple[str, ...] = ()
 
 
-@dataclass(frozen=True)
-class StepOutput:
-    """Result of one step.
+class StepOutput(NamedTuple):
+    """Result of one step (the outputs are immutable tuples: quick to make every sample).
 
     Attributes
     ----------
@@ -434,9 +431,9 @@ class WaveLoadEstimator:
                                functools.partial(make_slot, config.ramp_periods),
                                delay, _CACHE_SIZE, _SETTLE_PERIODS, _BLEND_PERIODS,
                                model_worker)
-        self._drift_values: deque[np.ndarray] = deque(maxlen=max(1, round(
+        self._drift_values: deque[tuple[float, float]] = deque(maxlen=max(1, round(
             config.drift_window / dt)))
-        self._drift_sum = np.zeros(2)
+        self._drift_sum = (0.0, 0.0)  # of the values held (N/m)
         self._last_force = np.zeros(2)
 
     def step(self, elevation: float, current: float,
@@ -503,18 +500,23 @@ class WaveLoadEstimator:
         if not finite_pair(second):
             warnings.append("second-order force is not finite: drift withheld")
             self._drift_values.clear()
-            self._drift_sum[:] = 0.0
+            self._drift_sum = (0.0, 0.0)
             return None
         if not models.ready:
             return None
-        values = self._drift_values
+        # Python floats: the same sums as numpy's on 2-vectors, without its per-call cost.
+        values, (sx, sz) = self._drift_values, self._drift_sum
+        fx, fz = second.tolist()
         if len(values) == values.maxlen:
-            self._drift_sum -= values[0]
-        values.append(second)
-        self._drift_sum += second
-        if len(values) < values.maxlen:
+            ox, oz = values[0]
+            sx, sz = sx - ox, sz - oz
+        values.append((fx, fz))
+        self._drift_sum = sx, sz = sx + fx, sz + fz
+        n = len(values)
+        if n < values.maxlen:
             return None
-        return self._drift_sum / len(values) * self.config.length
+        length = self.config.length
+        return np.array((sx / n * length, sz / n * length))
 
     def _published(self, models: ModelsStep,
                    errors: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -139,7 +139,7 @@ class ModelSlot:
         self.ramp_s = ramp_s
         self.steps = 0
         self.forced_steps = 0  # steps with the incident wave, the ramp's clock
-        self.forcing = np.zeros(model.grid.size)
+        self._unforced = np.zeros(model.grid.size)
         self.body = None if built.coupling is None else BodyMotion(built.coupling)
         incident = built.incident
         self.second_order = incident.second_order.bound_to(model)
@@ -149,46 +149,53 @@ class ModelSlot:
         self.start_clock = -ramp_s
         self.start_fade = START_PERIODS * 2 * math.pi / model.spec.omega_e
         self.span, self.band_top = incident.span, incident.band_top
-        self.kernels, self._parts = incident.kernels, incident.parts
+        self.kernels = incident.kernels
+        self._dt = model.spec.dt
+        # The kernels' fields each step, written in place: the forcing on the panels (the
+        # model steps with that view), the incident hull pressure, the second-order fields.
+        self._values = np.empty(self.kernels.basis.shape[0])
+        n, m = incident.parts
+        self._forcing_values, self._pressure_values, self._second_values = (
+            self._values[:n], self._values[n:m], self._values[m:])
 
-    def step(self, window: np.ndarray | None, leader: ModelSlot | None = None):
+    def step(self, coefficients: np.ndarray | None, leader: ModelSlot | None = None):
         """Advance one step; return (F1 (2,) N/m, F2 (2,) N/m or None).
 
-        ``window`` holds the elevation (m) ``span`` samples on each side of the sample
-        stepped, or is None before there is one (the model then steps unforced). F1 is
+        ``coefficients`` is ``kernels.taps`` times the elevation window (m) ``span``
+        samples on each side of the sample stepped
+        (:meth:`~cylinder_hydro.incident_filter.ElevationWindow.coefficients`), or None
+        before there is one (the model then steps unforced). F1 is
         the linear force of the unsteady potential on the body: the exciting force of
         the restrained body, and for a free body the force of the coupled field
         (exciting plus radiation by the motion). A free body given a ``leader`` slot
         (already stepped to this sample) follows its motion, ramped in with the wave.
         """
         model = self.model
-        self.forcing[:] = 0.0
         self.steps += 1
-        if window is None:
-            model.step(self.forcing)  # from rest, unforced: the body stays at rest
+        if coefficients is None:
+            model.step(self._unforced)  # from rest, unforced: the body stays at rest
             return np.zeros(2), None
         # As in diffraction_run, the k-th forced step has the ramp at k dt.
         self.forced_steps += 1
-        age = self.age
+        age = self.forced_steps * self._dt
         gain = 1.0 if age >= self.ramp_s else float(ramp(age, self.ramp_s)[0])
-        values = self.kernels @ window
         if gain != 1.0:
-            values *= gain
-        n, m = self._parts
-        self.forcing += values[:n]
-        incident_p = values[n:m]
-        p = model.step(self.forcing) + incident_p
+            coefficients = coefficients * gain
+        values = self._values
+        np.dot(self.kernels.basis, coefficients, out=values)
+        p = model.step(self._forcing_values)
+        p += self._pressure_values
         force = model.pressure.integrate(p)
         if self.body is not None:
             follow = None if leader is None or leader.body is None else leader.body
             if follow is None:
-                self.start_clock += model.spec.dt
+                self.start_clock += self._dt
             else:
                 self.start_clock, self.start_fade = leader.start_clock, leader.start_fade
             start = start_weight(self.start_clock / self.start_fade)
             force = self.body.step(model, force, follow, gain, start)
             self.X, self.X_dot = self.body.position, self.body.velocity
-        second = self.second_order.instantaneous(values[m:], 0.0, self.X, self.X_dot)
+        second = self.second_order.instantaneous(self._second_values, 0.0, self.X, self.X_dot)
         return force, second
 
     @property
@@ -235,36 +242,36 @@ def model_spans(pool: ModelPool) -> list[int]:
     return [s.span for s in (pool.active, pool.pending) if s is not None]
 
 
-def _own_window(window: np.ndarray | None, span: int, slot: ModelSlot) -> np.ndarray | None:
-    """Return the part of a window of ``span`` samples a side that ``slot``'s kernels read."""
-    return None if window is None else window[span - slot.span:span + slot.span + 1]
-
-
 def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
     """Step the pool's active and pending slots by one sample; blend the pending one in.
 
-    Each slot reads its own span of the elevation window. A free body that is pending
-    follows the active one's motion until it is blended in; at the end of its blend the
-    pending slot is promoted.
+    Each slot reads its own span of the elevation window of the longest span stepped,
+    through its kernels' fused products
+    (:meth:`~cylinder_hydro.incident_filter.ElevationWindow.coefficients`). A free body
+    that is pending follows the active one's motion until it is blended in; at the end of
+    its blend the pending slot is promoted.
     """
     force, second, key, ready, age, band_top = ZERO, None, _NO_MODEL, False, 0.0, None
     X, X_dot = ZERO, ZERO
     active, pending = pool.active, pool.pending
     span = max(model_spans(pool), default=0)
-    window = elevation.window(span, span) if span else None
+    forced = span > 0 and elevation.available(span, span)
+
+    def own(slot: ModelSlot) -> np.ndarray | None:
+        return elevation.coefficients(slot.kernels.taps, span, span, span - slot.span) \
+            if forced else None
+
     if active is not None:
-        own = _own_window(window, span, active)
         band_top = active.band_top
-        force, second = active.step(own)
+        force, second = active.step(own(active))
         key = active.key
-        ready, age = own is not None and active.ramped, active.age
+        ready, age = forced and active.ramped, active.age
         X, X_dot = active.X, active.X_dot
     if pending is not None:
-        own = _own_window(window, span, pending)
         # A free body follows the output's motion until it is blended in.
         leader = active if active is not None and pool.blend_weight(pending) == 0.0 \
             else None
-        f_new, s_new = pending.step(own, leader)
+        f_new, s_new = pending.step(own(pending), leader)
         weight = pool.blend_weight(pending)
         if weight > 0.0:
             force = (1.0 - weight) * force + weight * f_new
@@ -277,4 +284,3 @@ def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
             key = pending.key
             age = pending.age
     return ModelsStep(force, second, X, X_dot, key, ready, age, band_top)
-

@@ -155,7 +155,8 @@ class Stepper:
             np.dot(self.folded, r, out=new[0])
         else:
             np.dot(self.E, r, out=self._rhs)
-            new[0] = la.lu_solve(self.lu, self._rhs, check_finite=False)
+            # LAPACK's getrs, as lu_solve calls it, without its checks (several us a step).
+            new[0] = la.lapack.dgetrs(self.lu[0], self.lu[1], self._rhs, overwrite_b=True)[0]
         new[1] = r
         sparse_matvec_add(self._p0, new[0], new[1])
         self._view()

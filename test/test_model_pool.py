@@ -161,7 +161,7 @@ def test_the_estimator_builds_in_another_process_the_same_model_to_the_bit():
     span = slots[0].span
     for n in range(2 * span + 1, 2 * span + 61):
         window = eta[n - 2 * span - 1:n]
-        (f1, s1), (f2, s2) = (s.step(window) for s in slots)
+        (f1, s1), (f2, s2) = (s.step(s.kernels.taps @ window) for s in slots)
         assert np.array_equal(f1, f2) and np.array_equal(s1, s2)
     assert np.any(f1 != 0.0)
 
