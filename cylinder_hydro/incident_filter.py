@@ -452,8 +452,12 @@ class ElevationWindow:
         """The predictor in use now (old and new mixed during a cross-fade), or None."""
         return None if self._new is None else self._blend()
 
-    def set_predictor(self, P: Predictor) -> None:
-        """Start the cross-fade to predictor P from the one in use."""
+    def set_predictor(self, P: Predictor, fused: list[tuple] = ()) -> None:
+        """Start the cross-fade to predictor P from the one in use.
+
+        ``fused`` holds products of P already formed for :meth:`coefficients`, each
+        (left, past, future, first, :func:`window_operator`'s result for P).
+        """
         if self._new is not None and self._fading < self.fade:
             self._old = self._blend()  # a fade in progress goes on from where it is
         else:
@@ -461,6 +465,8 @@ class ElevationWindow:
         self._new = P
         self._fading = 0
         self._fused = {k: v for k, v in self._fused.items() if v[1] is P or v[1] is self._old}
+        for left, past, future, first, operator in fused:
+            self._fused[(id(left), id(P), past, future, first)] = (left, P, *operator)
 
     def _blend(self) -> Predictor:
         """Return the predictor in use now: old and new mixed by the cross-fade's progress.

@@ -26,10 +26,12 @@ from .incident_filter import (
     PREDICTOR_SPREAD,
     PREDICTOR_WINDOW,
     ElevationWindow,
+    Predictor,
     band,
     fit_predictor,
     kernel_span,
     minimum_fit_samples,
+    window_operator,
 )
 from .wave_analysis import RegularWaveEstimator, SpectralComponent, SpectralFit, decompose_window
 
@@ -177,14 +179,17 @@ class ElevationForecast:
         self._predictor_job: Future | None = None
         self._predictor_ready_at = 0
 
-    def update(self, n: int, w_peak: float | None, current: float, spans: list[int],
-               warnings: list[str]) -> None:
+    def update(self, n: int, w_peak: float | None, current: float,
+               kernels: list[tuple[int, np.ndarray]], warnings: list[str]) -> None:
         """Refit the predictor every identification interval, at sample n, in the worker.
 
-        ``spans`` are the kernel spans (samples) of the models stepped, ``w_peak`` the
-        peak frequency (rad/s) or None, ``current`` the valid measured current (m/s).
+        ``kernels`` are the kernel span (samples) and factors' ``taps`` of each model
+        stepped, whose products with the new predictor the worker forms too
+        (:meth:`~cylinder_hydro.incident_filter.ElevationWindow.coefficients`); ``w_peak``
+        the peak frequency (rad/s) or None, ``current`` the valid measured current (m/s).
         """
         cfg = self.config
+        spans = [span for span, _ in kernels]
         if not spans and w_peak is not None:
             spans = [kernel_span(w_peak, current, cfg.radius, cfg.gravity, cfg.time_step)]
         horizon = max(spans, default=0) - self.latency_steps
@@ -197,8 +202,8 @@ class ElevationForecast:
                 and received >= minimum_fit_samples(horizon, cfg.time_step, w_top):
             if self._predictor_job is None:
                 self._predictor_job = self._predictor.submit(
-                    fit_predictor, self.window.history(self._predict_history), horizon,
-                    cfg.time_step, PREDICTOR_SPREAD * w, w_top)
+                    _fit_and_fuse, self.window.history(self._predict_history), horizon,
+                    cfg.time_step, PREDICTOR_SPREAD * w, w_top, self.latency_steps, kernels)
                 self._predictor_ready_at = n + self._delay_steps
             elif not first:
                 warnings.append("elevation predictor fit still running: update skipped")
@@ -210,7 +215,7 @@ class ElevationForecast:
         if job is not None:
             self._predictor_job = None  # job.result() waits for it if it is not done
             try:
-                self.window.set_predictor(job.result())
+                self.window.set_predictor(*job.result())
             except ValueError as error:
                 warnings.append(f"elevation predictor fit failed: {error}")
 
@@ -222,3 +227,19 @@ class ElevationForecast:
     def close(self) -> None:
         """Stop the worker thread; a pending fit is dropped."""
         self._predictor.shutdown(wait=False, cancel_futures=True)
+
+
+def _fit_and_fuse(samples: np.ndarray, horizon: int, dt: float, spread: float, w_top: float,
+                  latency: int, kernels: list[tuple[int, np.ndarray]]
+                  ) -> tuple[Predictor, list[tuple]]:
+    """Fit the predictor (:func:`fit_predictor`) and fuse it with each model's kernel taps.
+
+    The fused products are those :meth:`ElevationWindow.coefficients` forms at a
+    predictor's first use, for each (span, taps) of ``kernels`` within the window of the
+    longest span: formed here, in the worker, they stay off the stepping path.
+    """
+    P = fit_predictor(samples, horizon, dt, spread, w_top)
+    longest = max((span for span, _ in kernels), default=0)
+    return P, [(taps, longest, longest, longest - span,
+                window_operator(taps, P, latency, longest, longest, longest - span))
+               for span, taps in kernels]

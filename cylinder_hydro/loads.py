@@ -97,7 +97,7 @@ from .incident_wave import ElevationForecast, WaveIdentifier
 from .input_gate import MIN_STEPS_PER_PERIOD, InputGate
 from .model import check_damping_zone
 from .model_pool import ModelPool, model_worker
-from .model_slot import ZERO, ModelsStep, build_model, make_slot, model_spans, step_models
+from .model_slot import ZERO, ModelsStep, build_model, make_slot, model_kernels, step_models
 from .parameters import ESTIMATOR
 from .physics import Physics
 from .wave_analysis import SpectralComponent
@@ -467,7 +467,7 @@ class WaveLoadEstimator:
         self._forecast.window.push(eta)
         tones = gate.within_band(self._wave.identify(eta, n, warnings), errors)
         w_peak = self._wave.peak_frequency(tones)
-        self._forecast.update(n, w_peak, gate.current or 0.0, model_spans(pool), warnings)
+        self._forecast.update(n, w_peak, gate.current or 0.0, model_kernels(pool), warnings)
         U = gate.target_current(float(current), tones, w_peak, errors, warnings)
         tones = gate.within_breaking(tones, U, errors)
         if w_peak is not None:

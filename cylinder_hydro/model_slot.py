@@ -237,6 +237,11 @@ class ModelsStep(NamedTuple):
 _NO_MODEL = (math.nan, 0.0)  # the (U, w) without a model
 
 
+def model_kernels(pool: ModelPool) -> list[tuple[int, np.ndarray]]:
+    """Return the kernel span (samples) and factors' taps of the active and pending slots."""
+    return [(s.span, s.kernels.taps) for s in (pool.active, pool.pending) if s is not None]
+
+
 def model_spans(pool: ModelPool) -> list[int]:
     """Return the kernel spans (samples on each side) of the pool's active and pending slots."""
     return [s.span for s in (pool.active, pool.pending) if s is not None]

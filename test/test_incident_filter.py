@@ -20,6 +20,7 @@ from cylinder_hydro.incident_filter import (
     kernel_span,
     response,
     transfer,
+    window_operator,
 )
 from cylinder_hydro.model import ModelSpec, TimeDomainModel
 
@@ -223,3 +224,45 @@ def test_predictor_with_more_taps_fades_in_from_the_data():
     np.testing.assert_allclose(steps[:, 3:6], (60.0 - 1.0) / 20, rtol=1e-12)
     np.testing.assert_allclose(steps[:, 6:], 60.0 / 20, rtol=1e-12)
     np.testing.assert_allclose(estimates[-1][3:], 60.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize("latency", [0, 3, 12])
+def test_fused_coefficients_are_the_window_product(latency):
+    # A slot's kernel taps on its own rows of the window of the longest span, through the
+    # products fused with each predictor of a cross-fade: the taps times the window.
+    rng = np.random.default_rng(7)
+    window = ElevationWindow(latency=latency, capacity=400, fade=20)
+    for value in rng.standard_normal(300):
+        window.push(value)
+    window.set_predictor(Predictor(rng.standard_normal((8 + 6, 50)), 8, np.zeros(14)))
+    for value in rng.standard_normal(25):
+        window.push(value)
+    window.set_predictor(Predictor(rng.standard_normal((12 + 9, 70)), 12, np.zeros(21)))
+    span, own = 10, 6
+    taps = rng.standard_normal((4, 2 * own + 1))
+    for value in rng.standard_normal(22):
+        window.push(value)
+        expected = taps @ window.window(span, span)[span - own:span + own + 1]
+        np.testing.assert_allclose(window.coefficients(taps, span, span, span - own), expected,
+                                   rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
+
+
+def test_fused_products_given_with_a_predictor_are_used():
+    # A predictor's products formed in the worker (`set_predictor`'s `fused`) are the ones
+    # `coefficients` applies: equal to its own, and used as given.
+    rng = np.random.default_rng(8)
+    P = Predictor(rng.standard_normal((8 + 6, 50)), 8, np.zeros(14))
+    taps = rng.standard_normal((4, 21))
+    windows = [ElevationWindow(latency=2, capacity=400, fade=1) for _ in range(3)]
+    operator = window_operator(taps, P, 2, 10, 10, 0)
+    zero = (np.zeros_like(operator[0]), operator[1])
+    for window, fused in zip(windows, ([], [(taps, 10, 10, 0, operator)],
+                                       [(taps, 10, 10, 0, zero)]), strict=True):
+        for value in np.sin(0.2 * np.arange(300)):
+            window.push(value)
+        window.set_predictor(P, fused)
+        window.push(0.5)
+    own, given, zeroed = (w.coefficients(taps, 10, 10) for w in windows)
+    np.testing.assert_array_equal(given, own)
+    assert np.any(own != 0.0)
+    np.testing.assert_array_equal(zeroed, 0.0)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
 from cylinder_hydro.geometry import GridSpec
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
@@ -43,8 +44,12 @@ CASES = {
     "50 tones fixed, latency Tp": ({"max_components": 50, "latency": _TP},
                                    jonswap(0.2, _TP, n_components=200, w_min=0.45 * _WP,
                                            w_max=1.75 * _WP, seed=1), False),
+    "regular fixed, latency Tp": ({"latency": _TP}, regular(0.1, 3.13), False),
     "regular free, current step": ({"body": "free"}, regular(0.1, 3.13), True),
 }
+#: Cases left to ``-m slow``: the 50-tone decompositions take most of a minute on a loaded
+#: machine.
+SLOW = ("50 tones fixed, latency Tp",)
 #: A coarse grid: the per-sample path is the same at any panel count, and quick here.
 _COMMON = {"identification_window": 10.0, "drift_window": 5.0,
            "grid": GridSpec().scaled(0.5)}
@@ -59,7 +64,9 @@ def run_case(name: str) -> dict[str, np.ndarray]:
         else np.full(STEPS, U)
     eta = elevation(components, t, 0.0 if step else U)
     rows = {"first_order": [], "drift": [], "position": [], "velocity": []}
-    with WaveLoadEstimator(config) as est:
+    # One BLAS thread, as the node runs it: the worker jobs of the 50-tone sea are
+    # several times slower with two on a loaded machine.
+    with threadpool_limits(1), WaveLoadEstimator(config) as est:
         for e, u in zip(eta, currents, strict=True):
             est.wait_for_workers()  # the outputs do not depend on it, the run's time does
             out = est.step(e, u)
@@ -94,7 +101,8 @@ def _mismatches(name: str, got: dict, stored: dict) -> list[str]:
     return out
 
 
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.slow) if name in SLOW
+                                  else name for name in CASES])
 def test_outputs_equal_the_stored_run(name):
     stored = _stored()
     got = run_case(name)

@@ -50,6 +50,7 @@ never reach a wrench (docs/robustness.md).
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import statistics
 import sys
@@ -390,7 +391,7 @@ class WaveLoadNode(Node):
         else:
             status.level = DiagnosticStatus.OK
             status.message = "ok"
-        recent = list(self.latencies)[-1000:]
+        recent = list(itertools.islice(reversed(self.latencies), 1000))  # not all 100 000
         values = {
             "time (s)": out.time,
             "latency (ms)": 1e3 * d.latency,
