@@ -12,6 +12,7 @@ one-line error and exit status 2.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import re
 import sys
@@ -305,40 +306,16 @@ def _figures(args) -> int:
     return 0
 
 
-def _demo(args) -> int:
-    from .demo import main as demo_main
+def _entry(module: str):
+    """Return a subcommand that imports ``cylinder_hydro.<module>`` only when it runs.
 
-    return demo_main(args)
+    The heavy subcommands (ROS, MCAP, the benchmark) keep their imports out of the
+    others' start-up.
+    """
+    def run(args) -> int:
+        return importlib.import_module(f"{__package__}.{module}").main(args)
 
-
-def _soak(args) -> int:
-    from .soak import main as soak_main
-
-    return soak_main(args)
-
-
-def _bench(args) -> int:
-    from .bench import main as bench_main
-
-    return bench_main(args)
-
-
-def _replay(args) -> int:
-    from .recording.replay import main as replay_main
-
-    return replay_main(args)
-
-
-def _check(args) -> int:
-    from .recording.check import main as check_main
-
-    return check_main(args)
-
-
-def _recover(args) -> int:
-    from .recording.recover import main as recover_main
-
-    return recover_main(args)
+    return run
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -410,7 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="averaging window of the drift in s (5)")
     p.add_argument("--domain-id", type=_int_range(0, 232), default=None,
                    help="ROS domain ID (default: ROS_DOMAIN_ID)")
-    p.set_defaults(run=_demo)
+    p.set_defaults(run=_entry("demo"))
 
     p = sub.add_parser("bench", help="time per step, its floor, factorisation, sweep, memory")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -424,7 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local dask workers of the sweep throughput figure (2)")
     p.add_argument("--peer-python", default=None, metavar="PYTHON",
                    help="a Python with Capytaine installed, to time it on the same table")
-    p.set_defaults(run=_bench)
+    p.set_defaults(run=_entry("bench"))
 
     p = sub.add_parser("soak", help="long estimator run: RSS and step time at intervals")
     p.add_argument("--steps", type=_int_range(1), default=100_000,
@@ -434,7 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", default=None, metavar="PATH",
                    help="step a recording wave_load_node instead, to this new *.mcap file"
                         " or bag directory, and count the recording afterwards")
-    p.set_defaults(run=_soak)
+    p.set_defaults(run=_entry("soak"))
 
     p = sub.add_parser("replay", help="publish a recording's inputs (or a bag's topics)")
     p.add_argument("file", help="MCAP file or rosbag2 bag directory")
@@ -458,7 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="s to wait for each wrench with --as-fast-as-consumed (30)")
     p.add_argument("--domain-id", type=_int_range(0, 232), default=None,
                    help="ROS domain ID (default: ROS_DOMAIN_ID)")
-    p.set_defaults(run=_replay)
+    p.set_defaults(run=_entry("recording.replay"))
 
     p = sub.add_parser("check", help="recompute a node recording offline and compare")
     p.add_argument("file", help="MCAP file or rosbag2 bag directory")
@@ -466,12 +443,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="largest deviation accepted, relative to each output's largest"
                         " recorded value (1e-9)")
     p.add_argument("--plot", default=None, help="PNG of recorded vs recomputed forces")
-    p.set_defaults(run=_check)
+    p.set_defaults(run=_entry("recording.check"))
 
     p = sub.add_parser("recover", help="rewrite a cut recording as a complete MCAP file")
     p.add_argument("source", help="the cut MCAP file or rosbag2 bag directory")
     p.add_argument("target", help="new *.mcap file, or bag directory (must not exist)")
-    p.set_defaults(run=_recover)
+    p.set_defaults(run=_entry("recording.recover"))
     return parser
 
 
