@@ -118,8 +118,6 @@ def test_a_step_longer_than_the_sample_period_is_reported_and_every_sample_answe
     # periods (the scheduler of a loaded machine), the others 0.2 (whatever the machine's
     # load): each long one is counted, a WARN says so once a second of samples, and no
     # sample goes unanswered.
-    from dataclasses import replace
-
     executor = SingleThreadedExecutor(context=context)
     node = _node(context, executor)
     step, calls = node.estimator.step, []
@@ -128,7 +126,7 @@ def test_a_step_longer_than_the_sample_period_is_reported_and_every_sample_answe
         out = step(*args, **kwargs)
         calls.append(out)
         wall = 1.6 * DT if 100 <= len(calls) < 300 else 0.2 * DT
-        return replace(out, diagnostics=replace(out.diagnostics, latency=wall))
+        return out._replace(diagnostics=out.diagnostics._replace(latency=wall))
 
     node.estimator.step = slow
     probe = _Probe(context, executor)
