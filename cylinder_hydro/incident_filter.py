@@ -155,8 +155,10 @@ class KernelFactors:
 
     K is band-limited in both its indices (smooth in the point for a fixed lag, a
     band-pass filter of about 2 B T degrees of freedom in the lag), so its numerical rank
-    is a few tens against its 150-200 taps and 1,000-1,200 points: ``factors @ window``
-    is K @ window in about a third of the operations and of the memory read per step.
+    is a few tens against its 150-200 taps and 1,000-1,200 points: basis @ (taps @ window)
+    is K @ window in about a third of the operations and of the memory read per step, and
+    taps @ window is fused with the elevation predictor
+    (:meth:`ElevationWindow.coefficients`).
 
     Attributes
     ----------
@@ -168,10 +170,6 @@ class KernelFactors:
 
     basis: np.ndarray
     taps: np.ndarray
-
-    def __matmul__(self, window: np.ndarray) -> np.ndarray:
-        """K @ window: the fields (n_points,) of an elevation window (m) of n_taps samples."""
-        return self.basis @ (self.taps @ window)
 
 
 def factor_kernels(kernels: np.ndarray, rtol: float = KERNEL_RANK_RTOL) -> KernelFactors:

@@ -62,7 +62,7 @@ def test_kernel_factors_are_the_kernels_to_their_rank_tolerance(model):
     assert np.linalg.norm(factors.basis @ factors.taps - K, 2) <= 2 * KERNEL_RANK_RTOL * largest
     # Applied to a window: the same fields as the dense kernels.
     window = np.random.default_rng(3).standard_normal(K.shape[1])
-    np.testing.assert_allclose(factors @ window, K @ window,
+    np.testing.assert_allclose(factors.basis @ (factors.taps @ window), K @ window,
                                atol=2 * KERNEL_RANK_RTOL * largest * np.linalg.norm(window))
     # A coarser tolerance keeps fewer singular values, and errs by about that tolerance.
     coarse = factor_kernels(K, rtol=1e-4)
