@@ -220,7 +220,7 @@ def _solution_path(args) -> str:
     time-step error); "auto" takes it unless a time-domain option is given.
     """
     timed = [name for name in ("scheme", "steps_per_period", "periods", "damping_zone")
-             if getattr(args, name) is not None]
+             if getattr(args, name, None) is not None]
     if args.path == "frequency" and timed:
         raise ValueError(f"--{timed[0].replace('_', '-')} applies to the time-domain path"
                          " only (--path time)")
@@ -254,7 +254,9 @@ def _coefficients(args) -> int:
 
 def _drift(args) -> int:
     from .drift import DRIFT_GRID, DRIFT_RUN, drift_case, drift_item
+    from .frequency_drift import harmonic_drift_item
 
+    path = _solution_path(args)
     free = args.body == "free"
     grid = replace(DRIFT_GRID, fs_refinement=args.fs_refinement).scaled(args.panel_scale)
     run = replace(DRIFT_RUN, steps_per_period=args.steps_per_period or DRIFT_RUN.steps_per_period)
@@ -262,15 +264,17 @@ def _drift(args) -> int:
              for d in args.draft_ratio for fn in args.fn for w in args.omega]
     for c in cases:
         c.model_spec()  # validates the rest before any work starts, as _cases
-        check_run_length(c)
-    results = _sweep(args, drift_item, [(c, free) for c in cases], lambda item: _label(item[0]))
+        if path == "time":
+            check_run_length(c)
+    item = drift_item if path == "time" else harmonic_drift_item
+    results = _sweep(args, item, [(c, free) for c in cases], lambda item: _label(item[0]))
     failures = _failures(results)
-    records = [r for r in results if not isinstance(r, Failure)]
+    records = [{**r, "path": path} for r in results if not isinstance(r, Failure)]
     _warn(records)
     if args.json:
         c0 = cases[0]
-        json.dump({"R": c0.hull.radius, "rho": c0.rho, "g": c0.g, "records": records,
-                   "failures": failures}, sys.stdout)
+        json.dump({"R": c0.hull.radius, "rho": c0.rho, "g": c0.g, "path": path,
+                   "records": records, "failures": failures}, sys.stdout)
         print()
         return 1 if failures else 0
     print(f"{'Fn':>7} {'w0√(R/g)':>8} {'w_e':>7} {'body':>5} {'Fx':>9} {'Fz':>9} {'Fx far':>9}"
@@ -372,6 +376,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--body", choices=("fixed", "free"), required=True,
                    help="restrained, or free in sway and heave")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--path", choices=("auto", "time", "frequency"), default="auto",
+                   help="time-domain runs or the harmonic solve, both on the panels and"
+                        " damping zones of drift.drift_case (the harmonic one: no time step,"
+                        " no run length, the motion from its own A, B, F); auto (default):"
+                        " the harmonic solve unless --scheme, --steps-per-period or --periods"
+                        " is given")
     _add_physics(p)
     _add_resolution(p, "those of drift.DRIFT_RUN", "per case, drift.drift_periods")
     # Drift needs the far field clean of the start-up transient and undamped by the step:

@@ -325,6 +325,24 @@ def far_field_drift(
     return float(up - down)
 
 
+def far_field(model: TimeDomainModel, zeta_hat: np.ndarray, k_in: float, windows,
+              action) -> tuple[WaveFieldFit, float]:
+    """Fit the outgoing waves and return (the fit, the far-field Fx / a^2 (N/m per m^2)).
+
+    ``zeta_hat``: complex amplitudes (m per m of incident amplitude), exp(+i w t), of the
+    model potential's elevation on ``model.fs_rows``; ``k_in`` (rad/m) the incident wave
+    number; ``windows`` of :func:`fit_windows`, ``action`` of :func:`window_action`, by
+    which the fitted waves are carried to the uniform stream.
+    """
+    spec = model.spec
+    x = model.grid.midpoints[model.fs_rows, 0]
+    k_up, _ = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
+    fit = fit_wave_field(x, zeta_hat, windows, 1.0, spec.hull.half_beam, k_in, k_up)
+    fit = replace(fit, reflection=fit.reflection / action[0],
+                  transmission=fit.transmission / action[1])
+    return fit, far_field_drift(fit, k_in, k_up, spec.omega_e, spec.current, spec.rho, spec.g)
+
+
 @dataclass(frozen=True)
 class DriftResult:
     """Mean second-order results of one run, per a^2 where forces are concerned.
@@ -468,14 +486,7 @@ class _RunRecord:
         settled_fit(times, np.sum(comps, axis=1), case.omega_e,
                     "drift run (second-order force)", harmonics=2)
         _, zeta_hat = harmonic_fit(times, zetas, case.omega_e)
-        x = model.grid.midpoints[model.fs_rows, 0]
-        spec = model.spec
-        k_up, _ = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
-        k_in = float(wave.k[0])
-        fit = fit_wave_field(x, zeta_hat, self.windows, 1.0, spec.hull.half_beam, k_in, k_up)
-        fit = replace(fit, reflection=fit.reflection / self.action[0],
-                      transmission=fit.transmission / self.action[1])
-        far = far_field_drift(fit, k_in, k_up, case.omega_e, case.current, case.rho, case.g)
+        fit, far = far_field(model, zeta_hat, float(wave.k[0]), self.windows, self.action)
         return DriftResult(mean_comps.sum(axis=0), components, far, fit, self.rao, motion)
 
 
@@ -486,7 +497,11 @@ def drift_record(case: Case, free: bool) -> dict:
     (:func:`~cylinder_hydro.coefficients.check_run_length`).
     """
     check_run_length(case)
-    res = drift_run(case, free=free)
+    return result_record(case, free, drift_run(case, free=free))
+
+
+def result_record(case: Case, free: bool, res: DriftResult) -> dict:
+    """Return the JSON record of the result ``res`` of ``case`` (either path)."""
     r, g = case.hull.radius, case.g
     return {
         "fn": case.current / np.sqrt(g * r),

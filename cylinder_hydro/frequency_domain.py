@@ -55,15 +55,15 @@ def incident_amplitudes(case: Case, x: np.ndarray, z: np.ndarray) -> dict[str, n
 
     Elevation cos(w t - k x) (1 m), potential phi = i (g / w0) e^{kz} e^{-ikx}; d/dt is
     i w, d/dx is -i k, d/dz is k.  Keys as :meth:`cylinder_hydro.waves.IncidentWave.derivatives`
-    ('phi', 't', 'tt', 'x', 'z', 'xx', 'xt'); SI units per metre of wave amplitude, at
-    points x, z (m).
+    ('phi', 't', 'tt', 'x', 'z', 'xx', 'xt', 'zt', 'xz'); SI units per metre of wave
+    amplitude, at points x, z (m).
     """
     k = wavenumber(case.omega0, case.current, case.g, case.fs_condition)
     w = case.omega_e
     phi = 1j * case.g / case.omega0 * np.exp(k * np.asarray(z, float) - 1j * k * np.asarray(x))
     dt, dx = 1j * w, -1j * k
     return {"phi": phi, "t": dt * phi, "tt": dt * dt * phi, "x": dx * phi, "z": k * phi,
-            "xx": dx * dx * phi, "xt": dx * dt * phi}
+            "xx": dx * dx * phi, "xt": dx * dt * phi, "zt": k * dt * phi, "xz": dx * k * phi}
 
 
 class FrequencyDomainModel:
@@ -180,6 +180,22 @@ class FrequencyDomainModel:
             q[fs] = -self.fs_coefficients.apply(d) * self.forcing_scale[fs]
         return q
 
+    def coefficients(self, phi: np.ndarray, phin: np.ndarray) -> Coefficients:
+        """Return A, B, F_exc from the solutions (N, 3) of sway, heave and diffraction.
+
+        Conventions of :func:`solve_frequency_domain`; ``phi``, ``phin`` as :meth:`solve`
+        returns them for the data [:meth:`radiation_data`, :meth:`diffraction_data`].
+        """
+        w = self.case.omega_e
+        A, B = np.zeros((2, 2)), np.zeros((2, 2))
+        for j in range(2):
+            # X_j = 1: F_i = (w^2 A_ij - i w B_ij).
+            F = self.hull_force(phi[:, j], phin[:, j])
+            A[:, j] = F.real / w**2
+            B[:, j] = -F.imag / w
+        exciting = self.hull_force(phi[:, 2], phin[:, 2]) + self.incident_force()
+        return Coefficients(self.case, A, B, exciting)
+
     def incident_force(self) -> np.ndarray:
         """Return the force (N/m per m) of the incident wave's own pressure on the hull, (2,)."""
         pr = self.pressure
@@ -203,14 +219,5 @@ def solve_frequency_domain(case: Case) -> Coefficients:
     if case.damping_zone == 0:
         case = replace(case, damping_zone=DAMPING_ZONE)
     model = FrequencyDomainModel(case)
-    w = case.omega_e
     q = np.column_stack([model.radiation_data(), model.diffraction_data()])
-    phi, phin = model.solve(q)
-    A, B = np.zeros((2, 2)), np.zeros((2, 2))
-    for j in range(2):
-        # X_j = 1: F_i = (w^2 A_ij - i w B_ij).
-        F = model.hull_force(phi[:, j], phin[:, j])
-        A[:, j] = F.real / w**2
-        B[:, j] = -F.imag / w
-    exciting = model.hull_force(phi[:, 2], phin[:, 2]) + model.incident_force()
-    return Coefficients(case, A, B, exciting)
+    return model.coefficients(*model.solve(q))

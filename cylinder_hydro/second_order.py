@@ -181,23 +181,40 @@ def _state_primitives(model: TimeDomainModel, lay: _Layout) -> dict:
 
     The state is [phi(i), phi_n(i), phi(i-1), phi_n(i-1), ...] (2 L N columns,
     :meth:`~cylinder_hydro.stepper.Stepper.state`); phi_t by the scheme's backward
-    difference, grad phi on the hull = phi_s t + phi_n n ("grad_own" with phi_s from the hull
-    panels alone, for the Hessian); x-derivatives on the free surface from its panels alone.
+    difference.  Keys as :func:`_fields_of` reads (:func:`_primitives`).
+    """
+    n, levels = model.grid.size, model.operators.levels
+    dt1 = np.asarray(model.operators.dt1, float)
+    size = 2 * levels * n
+    every = np.arange(n)
+
+    def level(m: int, which: int) -> sp.csr_matrix:
+        return _select(n, size, 2 * m * n + which * n + every)
+
+    return _primitives(model, lay, level(0, 0), level(0, 1),
+                       sum(w * level(m, 0) for m, w in enumerate(dt1)),
+                       sum(w * level(m, 1) for m, w in enumerate(dt1)))
+
+
+def _amplitude_primitives(model: TimeDomainModel, lay: _Layout) -> dict:
+    """Return the primitive fields as operators on [phi, phi_n, phi_t, phi_n,t] (4 N columns).
+
+    For complex amplitudes of a harmonic solution, whose phi_t is i w phi exactly.
+    """
+    n = model.grid.size
+    blocks = [_select(n, 4 * n, b * n + np.arange(n)) for b in range(4)]
+    return _primitives(model, lay, *blocks)
+
+
+def _primitives(model: TimeDomainModel, lay: _Layout, phi0, phin0, phi_t, phin_t) -> dict:
+    """Primitive first-order fields from operators giving phi, phi_n, phi_t, phi_n,t (N rows).
+
+    grad phi on the hull = phi_s t + phi_n n ("grad_own" with phi_s from the hull panels
+    alone, for the Hessian); x-derivatives on the free surface from its panels alone.
     Keys as :func:`_fields_of` reads.
     """
     P, fs, wl = model.pressure, lay.fs, lay.wl
-    n, levels = model.grid.size, model.operators.levels
-    dt1 = np.asarray(model.operators.dt1, float)
-    hull_cols = np.arange(n)[model.hull_rows]
-    size = 2 * levels * n
-
-    def level(m: int, which: int, cols) -> sp.csr_matrix:
-        return _select(len(cols), size, 2 * m * n + which * n + np.asarray(cols))
-
-    every = np.arange(n)
-    phi0, phin0 = level(0, 0, every), level(0, 1, every)
-    phi_t = sum(w * level(m, 0, every) for m, w in enumerate(dt1))
-    phin_t = sum(w * level(m, 1, every) for m, w in enumerate(dt1))
+    hull_cols = np.arange(model.grid.size)[model.hull_rows]
     t, nrm = P.tangents, P.normals
     diag = sp.diags
     phi_s, ds_phi_t, phin = P.ds @ phi0, P.ds @ phi_t, phin0[hull_cols]
@@ -315,6 +332,9 @@ class SecondOrderForce:
     ----------
     fs_current : np.ndarray
         Double-body speed W (m/s) on z = 0 at the free-surface panels.
+    incident_points : (np.ndarray, np.ndarray)
+        x, z (m) where the fields read the incident wave: the hull points, the four
+        waterline columns (z = 0) and the free-surface panels (z = 0).
     """
 
     def __init__(self, model: TimeDomainModel):
@@ -437,12 +457,15 @@ class SecondOrderForce:
         self._state_rows = _fields_of(_state_primitives(model, lay), model, lay, hull_w)
         self._incident_rows = _fields_of(_incident_primitives(self._n_hull, lay), model, lay,
                                          hull_w)
+        self._amplitude_inputs = (lay, hull_w)  # for the harmonic fields, built on first use
+        self._amplitude_rows = None
         n_points = self._n_hull + len(wl) + len(fs)
+        self.incident_points = (
+            np.concatenate([P.points[:, 0], grid.midpoints[wl, 0], grid.midpoints[fs, 0]]),
+            np.concatenate([P.points[:, 1], np.zeros(len(wl) + len(fs))]))
         self._phasors = PointPhasors(
-            np.tile(np.concatenate([P.points[:, 0], grid.midpoints[wl, 0],
-                                    grid.midpoints[fs, 0]]), len(_INCIDENT_KEYS)),
-            np.tile(np.concatenate([P.points[:, 1], np.zeros(len(wl) + len(fs))]),
-                    len(_INCIDENT_KEYS)),
+            np.tile(self.incident_points[0], len(_INCIDENT_KEYS)),
+            np.tile(self.incident_points[1], len(_INCIDENT_KEYS)),
             {"all": {k: np.repeat(np.eye(len(_INCIDENT_KEYS))[j], n_points)
                      for j, k in enumerate(_INCIDENT_KEYS)}},
         )
@@ -553,9 +576,8 @@ class SecondOrderForce:
 
         On all free-surface panels, in the order of ``model.fs_rows``, at the newest step.
         """
-        st, rows = self.model.stepper, self.model.fs_rows
-        phi_x = (self._dx @ st.phi[0])[rows]
-        return -(st.time_derivative(rows) + self.fs_current * phi_x) / self.g
+        st = self.model.stepper
+        return self.elevation(st.phi[0], st.time_derivative(self.model.fs_rows))
 
     # -- the force ------------------------------------------------------------------------
 
@@ -572,8 +594,11 @@ class SecondOrderForce:
         enter (no term needs it without rotation); it is accepted for the interface.
         ``gain`` scales the incident wave (its ramp), as in the model's forcing.
         """
-        X = np.asarray(X, float)
         y = self._fields(wave, t, gain, np.empty(self._state_rows.shape[0]))
+        return self._terms(y, np.asarray(X, float))
+
+    def _terms(self, y: np.ndarray, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Return the terms of :meth:`components` (N/m) of the fields y and the motion X (m)."""
         h2 = 2 * self._n_hull
         grad = y[:h2]
         quadratic = (grad * grad) @ self._quadratic_weights
@@ -591,6 +616,41 @@ class SecondOrderForce:
         setup[1] += (zr * zr) @ self._setup_turn
         return {"quadratic": quadratic, "motion": motion, "steady": steady,
                 "waterline": waterline, "mean_potential": mean_potential, "setup": setup}
+
+    def amplitude_fields(self, state: np.ndarray, incident: dict) -> np.ndarray:
+        """Complex amplitudes of the linear fields (class docstring) of a harmonic solution.
+
+        ``state``: amplitudes [phi, phi_n, phi_t, phi_n,t] (m^2/s, m/s, m^2/s^2, m/s^2) on all
+        panels (4 N); ``incident``: the incident wave's derivatives by key ('t', 'x', 'z',
+        'xt', 'zt', 'xz', SI units) at :attr:`incident_points`.  The same field operators
+        as the time-domain state's, with phi_t given instead of differenced.
+        """
+        if self._amplitude_rows is None:
+            lay, hull_w = self._amplitude_inputs
+            self._amplitude_rows = _fields_of(_amplitude_primitives(self.model, lay),
+                                              self.model, lay, hull_w)
+        values = np.concatenate([incident[k] for k in _INCIDENT_KEYS])
+        return self._amplitude_rows @ state + self._incident_rows @ values
+
+    def mean_components(self, fields: np.ndarray, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Time means of the terms of :meth:`components` (N/m) for harmonic fields and motion.
+
+        ``fields`` (:meth:`amplitude_fields`) and ``X`` (m) are complex amplitudes of
+        exp(i w t).  Every term is quadratic, a mean plus a 2 w harmonic, so its mean is that
+        over three equally spaced phases: 1/2 Re(a conj(b)) for each product a b.
+        """
+        phases = np.exp(2j * np.pi * np.arange(3) / 3)
+        terms = [self._terms((fields * p).real, (np.asarray(X, complex) * p).real)
+                 for p in phases]
+        return {k: np.mean([t[k] for t in terms], axis=0) for k in terms[0]}
+
+    def elevation(self, phi: np.ndarray, phi_t: np.ndarray) -> np.ndarray:
+        """Linear elevation -(phi_t + W phi_x) / g (m) on the free-surface panels.
+
+        ``phi`` (m^2/s) on all panels, ``phi_t`` (m^2/s^2) on ``model.fs_rows``, real values
+        or complex amplitudes.
+        """
+        return -(phi_t + self.fs_current * (self._dx @ phi)[self.model.fs_rows]) / self.g
 
     def instantaneous(
         self, wave: IncidentWave | None, t: float, X: np.ndarray, X_dot: np.ndarray,
