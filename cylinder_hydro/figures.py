@@ -5,8 +5,9 @@ B / (rho pi R^2 / 2 w) with w the encounter frequency, against w0 sqrt(R/g).
 Points where tau = U w / g reaches 1/4 lie outside the theory and are left out.
 Figs. 3-10 come from the harmonic solve (`cylinder_hydro.frequency_domain`, on
 `coefficients.OFFLINE_GRID`), which agrees with the time-domain runs within 1 % for every Fn of
-the paper over w0 sqrt(R/g) = 0.4-1.5 and is the faster; the drift figures from the
-time-domain runs, the one path of the mean second-order force.
+the paper over w0 sqrt(R/g) = 0.4-1.5 and is the faster; Figs. 11-12 from the harmonic mean
+drift (`cylinder_hydro.frequency_drift`, on the drift panels of `drift.drift_case`), which
+agrees with the time-domain drift runs within 1 % likewise (docs/drift.md, section 5).
 """
 
 from __future__ import annotations
@@ -156,22 +157,24 @@ def drift_figures(
     both near field (eq. (13)) and plotted as F / (rho g a^2) (dimensionless) against
     w0 sqrt(R/g) for the Froude numbers of :data:`PAPER_FN`; the body floats freely in
     sway and heave by default.  The far-field (momentum-flux) drift is drawn dashed
-    in Fig. 11.  Returns the paths.
+    in Fig. 11.  Harmonic solves (:func:`~cylinder_hydro.frequency_drift.harmonic_drift`).
+    Returns the paths.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .drift import drift_case, drift_item
+    from .drift import drift_case
+    from .frequency_drift import harmonic_drift_item
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = paper_cases(points, w_min=0.4, make=drift_case)
-    results = _completed(run_all(partial(_or_skip, drift_item), [(c, free) for c in cases],
+    results = _completed(run_all(harmonic_drift_item, [(c, free) for c in cases],
                                  workers=workers, scheduler=scheduler,
                                  label=lambda item: _label(item[0])))
-    pairs = [(c, r) for c, r in zip(cases, results, strict=True) if r is not None]
+    pairs = list(zip(cases, results, strict=True))
     body = "free" if free else "restrained"
     specs = (
         (11, "fig11_drift_force", f"Mean drift force, {body} body", 0),

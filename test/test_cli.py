@@ -84,14 +84,14 @@ def test_coefficients_frequency_path():
 
 def test_drift_json_layout_and_values():
     proc = _run("drift", "--fn", "0.07", "--omega", "1.2", "--body", "fixed", "--json",
-                "--radius", "2.0", "--rho", "1000", "--g", "9.8")
+                "--radius", "2.0", "--rho", "1000", "--g", "9.8", "--path", "time")
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    assert (out["R"], out["rho"], out["g"]) == (2.0, 1000.0, 9.8)
+    assert (out["R"], out["rho"], out["g"], out["path"]) == (2.0, 1000.0, 9.8, "time")
     (rec,) = out["records"]
     assert set(rec) == {"fn", "omega0", "omega_e", "body", "mean_force",
                         "mean_force_far_field", "reflection", "transmission", "rao",
-                        "warnings"}
+                        "warnings", "path"}
     assert rec["body"] == "fixed" and rec["rao"] == {"sway": [0.0, 0.0], "heave": [0.0, 0.0]}
     # SI, per a^2: the same case in-process (drift settings, run length of the case)
     from cylinder_hydro.drift import drift_case, drift_run
@@ -107,6 +107,25 @@ def test_drift_json_layout_and_values():
     assert rec["reflection"] == pytest.approx(abs(ref.fit.reflection), rel=1e-6)
     # dimensionally 1/2 rho g a^2 |R|^2-like: near the momentum flux (docs/drift.md)
     assert rec["mean_force"][0] == pytest.approx(rec["mean_force_far_field"], rel=0.05)
+
+
+def test_drift_harmonic_path_by_default():
+    proc = _run("drift", "--fn", "0.07", "--omega", "1.0", "--body", "free", "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    (rec,) = out["records"]
+    assert out["path"] == rec["path"] == "frequency"
+    from cylinder_hydro.drift import drift_case
+    from cylinder_hydro.frequency_drift import harmonic_drift
+
+    ref = harmonic_drift(drift_case(1.0, 0.07), free=True)
+    assert rec["mean_force"] == pytest.approx(list(ref.mean_force), rel=1e-6)
+    assert rec["mean_force_far_field"] == pytest.approx(ref.far_field, rel=1e-6)
+    assert complex(*rec["rao"]["heave"]) == pytest.approx(ref.rao[1], rel=1e-6)
+    # a time-domain option with the harmonic path asked for: refused with the reason
+    proc = _run("drift", "--fn", "0.07", "--omega", "1.0", "--body", "free",
+                "--path", "frequency", "--periods", "20")
+    assert proc.returncode != 0 and "--path time" in proc.stderr
 
 
 def test_coefficients_table_without_json():

@@ -21,6 +21,7 @@ from cylinder_hydro.drift import (
     far_field_drift,
     fit_windows,
 )
+from cylinder_hydro.frequency_drift import harmonic_drift
 from cylinder_hydro.model import TimeDomainModel
 from cylinder_hydro.second_order import SecondOrderForce
 from cylinder_hydro.waves import outgoing_group_velocities, outgoing_wavenumbers
@@ -146,6 +147,26 @@ def test_second_order_force_is_zero_at_rest_and_quadratic_in_amplitude():
 def test_near_field_equals_momentum_flux_with_current(fn, free):
     res = _drift(1.0, fn, free)
     assert res.mean_force[0] == pytest.approx(res.far_field, rel=0.05)
+
+
+def _paths_differ(omega, fn, free):
+    """(near Fx, far Fx, near Fz) of the time path over the harmonic path's, less 1 (-).
+
+    Fz as a difference over the harmonic |Fx|, |Fz| whichever is larger.
+    """
+    time, harmonic = _drift(omega, fn, free), harmonic_drift(drift_case(omega, fn), free=free)
+    scale = np.abs(harmonic.mean_force).max()
+    return (time.mean_force[0] / harmonic.mean_force[0] - 1,
+            time.far_field / harmonic.far_field - 1,
+            (time.mean_force[1] - harmonic.mean_force[1]) / scale)
+
+
+@pytest.mark.parametrize(("omega", "fn", "free"), [(1.0, 0.07, False), (1.0, 0.07, True),
+                                                   (1.0, 0.14, False)])
+def test_harmonic_drift_equals_the_time_domain_drift_in_current(omega, fn, free):
+    # The second path: the same force formula and far-field fit on the harmonic solve's
+    # amplitudes, no stepping (cylinder_hydro.frequency_drift; docs/drift.md, section 5).
+    assert np.all(np.abs(_paths_differ(omega, fn, free)) < 0.01)
 
 
 def test_free_body_near_heave_resonance_in_current():

@@ -28,8 +28,9 @@ def _harmonic(omega, fn, free):
 @pytest.mark.parametrize(("omega", "free"), [(0.6, False), (1.0, False), (1.5, False),
                                              (1.0, True)])
 def test_harmonic_drift_at_zero_current_equals_the_multipole_reference(omega, free):
-    # Measured near / reference 0.9963 / 0.99885 / 0.99988 restrained, 1.00018 free; the
-    # restrained drift below its bound 1/2 rho g a^2 (|R| <= 1).
+    # Measured near / reference 0.99671 / 0.99886 / 0.99988 restrained, 1.00002 free, far
+    # field 0.99914 / 0.99832 / 0.99794 / 0.99945 of it; the restrained drift below its
+    # bound 1/2 rho g a^2 (|R| <= 1).
     ref = solve(omega, 1.0, RHO, G)
     reference = ref.drift_force_free if free else ref.drift_force_fixed
     res = _harmonic(omega, 0.0, free)
