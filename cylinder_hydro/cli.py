@@ -218,7 +218,8 @@ def _solution_path(args) -> str:
     The frequency-domain solve agrees with the time-domain runs within 1 % (with the
     same damping zones, the runs at 100 steps per period) for every Fn of the paper and
     w0 sqrt(R/g) = 0.4-1.5, and is the more accurate at the default resolution (it has no
-    time-step error); "auto" takes it unless a time-domain option is given.
+    time-step error); so does the harmonic mean drift with the drift runs (docs/drift.md,
+    section 5a).  "auto" takes it unless a time-domain option is given.
     """
     timed = [name for name in ("scheme", "steps_per_period", "periods", "damping_zone")
              if getattr(args, name, None) is not None]

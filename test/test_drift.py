@@ -169,6 +169,33 @@ def test_harmonic_drift_equals_the_time_domain_drift_in_current(omega, fn, free)
     assert np.all(np.abs(_paths_differ(omega, fn, free)) < 0.01)
 
 
+def _below_quarter(fn, omega):
+    case = Case.nondimensional(omega, fn)
+    return case.current * case.omega_e / case.g < 0.25
+
+
+#: Section 5a's comparison (docs/drift.md): restrained, the paper's Fn at seven
+#: frequencies (Fn = 0.14, w0 = 1.4, tau = 0.234, is not compared); free, seven points.
+PATHS_SWEEP = [(fn, w, False) for fn in (-0.035, 0.0, 0.035, 0.07, 0.105, 0.14)
+               for w in (0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.5)
+               if _below_quarter(fn, w) and (fn, w) != (0.14, 1.4)] + [
+    (-0.035, 0.8, True), (-0.035, 1.0, True), (-0.035, 1.2, True), (0.07, 0.8, True),
+    (0.07, 1.0, True), (0.105, 1.2, True), (0.14, 1.0, True)]
+#: Where the paths differ by more than 1 % (docs/drift.md, section 5a).
+PATHS_DIFFER = {(-0.035, 0.8, True): "far field 9.5 % above: the nearly transparent body's "
+                                     "far field is a small difference of fluxes, and the "
+                                     "run's |T| is 0.63 % below the harmonic one"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("fn", "omega", "free"), [
+    pytest.param(*p, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
+                                             reason=PATHS_DIFFER[p]))
+    if p in PATHS_DIFFER else pytest.param(*p) for p in PATHS_SWEEP])
+def test_harmonic_drift_equals_the_time_domain_drift_sweep(fn, omega, free):
+    assert np.all(np.abs(_paths_differ(omega, fn, free)) < 0.01)
+
+
 def test_free_body_near_heave_resonance_in_current():
     # The free body's hardest point: its gap comes with the sway, and closes only with
     # mean-potential data that conserve mass at the waterline (test_drift_forced;
