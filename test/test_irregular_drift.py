@@ -89,7 +89,7 @@ def offline_drift(fn: float, body: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def node_drift(U: float, body: str, comps) -> np.ndarray:
-    """The node's drift [Fx, Fz] (N, length 1 m) after WARM s and one window of the sea.
+    """Return the node's drift [Fx, Fz] (N, length 1 m) after WARM s and one window of the sea.
 
     ``current_resolution`` is small so that the model's current is U itself, that of
     the offline runs (the default rounds it to 0.01 m/s).
