@@ -109,13 +109,15 @@ def node_drift(U: float, body: str, comps, latency: float) -> np.ndarray:
 #: A latency beyond the kernels' future span in this current (9.2 s): nothing forecast.
 NO_FORECAST = 10.0
 #: Measured node / expected Fx where it misses the 5 % (docs/irregular.md).
-MISSES = {(0.1, "fixed", 0.0): "0.946: the forecast's ridge floor; 0.990 at a latency of 10 s"}
+MISSES = {(0.1, "fixed", 0.0): "0.946: the forecast; 0.990 at a latency of 10 s",
+          (0.1, "free", 0.0): "0.925: the forecast; 0.990 at a latency of 10 s"}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("fn", "body", "latency"), [
-    (0.1, "fixed", 0.0), (0.1, "fixed", NO_FORECAST), (-0.1, "fixed", 0.0),
-    (-0.1, "fixed", NO_FORECAST), (0.1, "free", 0.0), (0.1, "free", NO_FORECAST)])
+    (0.1, "fixed", 0.0), (0.1, "fixed", NO_FORECAST), (0.05, "fixed", 0.0),
+    (0.05, "fixed", NO_FORECAST), (-0.1, "fixed", 0.0), (-0.1, "fixed", NO_FORECAST),
+    (0.1, "free", 0.0), (0.1, "free", NO_FORECAST)])
 def test_irregular_sea_mean_drift_in_current_is_the_sum_over_components(fn, body, latency,
                                                                         request):
     # The node's horizontal drift within 5 % of sum_k a_k^2 D(w0_k, U); the vertical mean
