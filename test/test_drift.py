@@ -21,6 +21,7 @@ from cylinder_hydro.drift import (
     far_field_drift,
     fit_windows,
 )
+from cylinder_hydro.frequency_drift import harmonic_drift
 from cylinder_hydro.model import TimeDomainModel
 from cylinder_hydro.second_order import SecondOrderForce
 from cylinder_hydro.waves import outgoing_group_velocities, outgoing_wavenumbers
@@ -146,6 +147,53 @@ def test_second_order_force_is_zero_at_rest_and_quadratic_in_amplitude():
 def test_near_field_equals_momentum_flux_with_current(fn, free):
     res = _drift(1.0, fn, free)
     assert res.mean_force[0] == pytest.approx(res.far_field, rel=0.05)
+
+
+def _paths_differ(omega, fn, free):
+    """(near Fx, far Fx, near Fz) of the time path over the harmonic path's, less 1 (-).
+
+    Fz as a difference over the harmonic |Fx|, |Fz| whichever is larger.
+    """
+    time, harmonic = _drift(omega, fn, free), harmonic_drift(drift_case(omega, fn), free=free)
+    scale = np.abs(harmonic.mean_force).max()
+    return (time.mean_force[0] / harmonic.mean_force[0] - 1,
+            time.far_field / harmonic.far_field - 1,
+            (time.mean_force[1] - harmonic.mean_force[1]) / scale)
+
+
+@pytest.mark.parametrize(("omega", "fn", "free"), [(1.0, 0.07, False), (1.0, 0.07, True),
+                                                   (1.0, 0.14, False)])
+def test_harmonic_drift_equals_the_time_domain_drift_in_current(omega, fn, free):
+    # The second path: the same force formula and far-field fit on the harmonic solve's
+    # amplitudes, no stepping (cylinder_hydro.frequency_drift; docs/drift.md, section 5).
+    assert np.all(np.abs(_paths_differ(omega, fn, free)) < 0.01)
+
+
+def _below_quarter(fn, omega):
+    case = Case.nondimensional(omega, fn)
+    return case.current * case.omega_e / case.g < 0.25
+
+
+#: Section 5a's comparison (docs/drift.md): restrained, the paper's Fn at seven
+#: frequencies (Fn = 0.14, w0 = 1.4, tau = 0.234, is not compared); free, seven points.
+PATHS_SWEEP = [(fn, w, False) for fn in (-0.035, 0.0, 0.035, 0.07, 0.105, 0.14)
+               for w in (0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.5)
+               if _below_quarter(fn, w) and (fn, w) != (0.14, 1.4)] + [
+    (-0.035, 0.8, True), (-0.035, 1.0, True), (-0.035, 1.2, True), (0.07, 0.8, True),
+    (0.07, 1.0, True), (0.105, 1.2, True), (0.14, 1.0, True)]
+#: Where the paths differ by more than 1 % (docs/drift.md, section 5a).
+PATHS_DIFFER = {(-0.035, 0.8, True): "far field 9.5 % above: the nearly transparent body's "
+                                     "far field is a small difference of fluxes, and the "
+                                     "run's |T| is 0.63 % below the harmonic one"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("fn", "omega", "free"), [
+    pytest.param(*p, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
+                                             reason=PATHS_DIFFER[p]))
+    if p in PATHS_DIFFER else pytest.param(*p) for p in PATHS_SWEEP])
+def test_harmonic_drift_equals_the_time_domain_drift_sweep(fn, omega, free):
+    assert np.all(np.abs(_paths_differ(omega, fn, free)) < 0.01)
 
 
 def test_free_body_near_heave_resonance_in_current():
