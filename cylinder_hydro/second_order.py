@@ -35,10 +35,10 @@ from .differences import derivative_matrix, fornberg_weights
 from .mean_potential import MeanPotential
 from .model import TimeDomainModel
 from .stepper import canonical_csr, sparse_matvec_add
-from .waves import IncidentWave, PointPhasors, outgoing_wavenumbers
+from .waves import IncidentWave, PointPhasors
 
 #: Incident-wave derivatives the second-order force uses, in their stacked order.
-_INCIDENT_KEYS = ("t", "x", "z", "xt", "zt", "xz")
+_INCIDENT_KEYS = ("t", "x", "z", "xt", "zt", "xz", "xx")
 
 
 def _hessian_gradient(flow, points: np.ndarray, h: float) -> np.ndarray:
@@ -89,6 +89,28 @@ class _Layout:
         at the segment ends.
     ds_hull : scipy.sparse.csr_matrix
         Derivative (1/m) along the hull panels alone, one-sided at the waterlines.
+    hull_ends : list of two np.ndarray of shape (2,)
+        Linear extrapolation weights (-) of the two hull panels at each end (upstream
+        waterline first) onto that waterline, along the hull.
+    flux_fs, flux_wl : scipy.sparse.csr_matrix
+        The mean potential's free-surface data psi_z = dG/dx (1/m) in flux form,
+        flux_fs @ G + flux_wl @ G_wl: on each panel the difference of G across its two
+        ends over its length, G at the ends between panels interpolated linearly, at the
+        waterline G_wl (the two waterlines, upstream first), at the truncation
+        extrapolated.  Its sum over the panels times their lengths is exactly G's
+        difference between the outer ends and the waterlines.
+    hull_flux, hull_flux_wl : scipy.sparse.csr_matrix
+        Derivative (1/m) along the hull in the same flux form, both ends given: on the
+        panel values (n_hull, n_hull) and on the two waterlines' values (n_hull, 2).
+    rest, rest_z : scipy.sparse.csr_matrix, np.ndarray
+        E, the model's free-surface condition less the one the mean potential's data are
+        derived from (a1 = 2W, a2 = W', g), over g, on the free-surface panels (m/s):
+        rest @ phi ((n_fs, N), 1/m: (a3 phi_xx + a4 phi_x) / g with the model's own
+        differences, corner values included) + rest_z phi_z ((n_fs,), -: g_e / g - 1).
+        Zero for the "linear" condition; the set-up terms of the "second-order" one.
+    rest_x, rest_xx : np.ndarray
+        The same on the incident wave's analytic phi_x (a4 / g, -) and phi_xx (a3 / g, m),
+        (n_fs,) each.
     W_fs : np.ndarray
         Steady horizontal velocity (m/s) on z = 0 at the free-surface panels.
     H_fs : np.ndarray of shape (n_fs, 2, 2)
@@ -109,6 +131,15 @@ class _Layout:
     dx: sp.csr_matrix
     dx_fs: sp.csr_matrix
     ds_hull: sp.csr_matrix
+    hull_ends: list
+    flux_fs: sp.csr_matrix
+    flux_wl: sp.csr_matrix
+    hull_flux: sp.csr_matrix
+    hull_flux_wl: sp.csr_matrix
+    rest: sp.csr_matrix
+    rest_z: np.ndarray
+    rest_x: np.ndarray
+    rest_xx: np.ndarray
     W_fs: np.ndarray
     H_fs: np.ndarray
     dH: np.ndarray
@@ -138,8 +169,22 @@ class _Layout:
         # Hessian, the free surface's phi_x in the mean potential's G) are taken on each
         # side alone (docs/drift.md, section 2a).
         lengths = model.pressure.lengths
-        ds_hull = derivative_matrix(
-            np.concatenate([[0.0], np.cumsum(0.5 * (lengths[1:] + lengths[:-1]))]), 1).tocsr()
+        s_hull = 0.5 * lengths[0] + np.concatenate(
+            [[0.0], np.cumsum(0.5 * (lengths[1:] + lengths[:-1]))])
+        ds_hull = derivative_matrix(s_hull, 1).tocsr()
+        hull_ends = [fornberg_weights(0.0, s_hull[:2], 0),
+                     fornberg_weights(lengths.sum(), s_hull[-2:], 0)]
+        flux_fs, flux_wl = _flux_form(grid)
+        hull_flux, hull_flux_wl = _flux_derivative(lengths, (True, True))
+        # The model's free-surface condition beyond the one G is derived from (the set-up
+        # terms of the second-order condition), with the model's own x-differences.
+        coef, g = model.operators.fs, model.spec.g
+        upwind = int(np.sign(flow.current))
+        d1 = (segment_derivative(grid, "fs_up", 1, upwind)
+              + segment_derivative(grid, "fs_down", 1, upwind)).tocsr()[fs]
+        d2 = (segment_derivative(grid, "fs_up", 2)
+              + segment_derivative(grid, "fs_down", 2)).tocsr()[fs]
+        rest = (sp.diags(coef.a3 / g) @ d2 + sp.diags(coef.a4 / g) @ d1).tocsr()
         # Waterline points (upstream, downstream), the two free-surface panels next to each,
         # and the linear extrapolation weights onto the waterline.
         wl = np.concatenate([up[-2:], down[:2]])
@@ -154,9 +199,54 @@ class _Layout:
             fs=fs, up=up, down=down, wl=wl, wl_w=wl_w,
             at=np.array([np.flatnonzero(fs == i)[0] for i in wl]),
             wl_factor=n_wl / (c / r), wl_W=wl_W, wl_Q=wl_Q, dx=dx, dx_fs=dx_fs, ds_hull=ds_hull,
+            hull_ends=hull_ends, flux_fs=flux_fs, flux_wl=flux_wl, hull_flux=hull_flux,
+            hull_flux_wl=sp.csr_matrix(hull_flux_wl), rest=rest, rest_z=coef.gravity / g - 1.0,
+            rest_x=coef.a4 / g, rest_xx=coef.a3 / g,
             W_fs=flow.velocity(fs_points)[:, 0], H_fs=flow.hessian(fs_points),
             dH=_hessian_gradient(flow, model.pressure.points, 1e-4 * r),
         )
+
+
+def _flux_derivative(h: np.ndarray,
+                     given: tuple[bool, bool]) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Return the derivative (1/m) in flux form along a line of panels of lengths h (m).
+
+    On each panel the difference of the values at its two ends over its length: the values
+    at the ends between panels interpolated linearly from the two panels' values, at the
+    line's first and last end given (``given``) or extrapolated linearly from the two panels
+    there.  Returns the matrix on the panel values (n, n) and the columns (n, 2) on the two
+    given end values (zero for an end that is not given).  The sum of the derivative times
+    h is exactly the difference of the two end values.
+    """
+    n = len(h)
+    x = np.cumsum(h) - 0.5 * h  # midpoints, from the first end
+    ends = sp.lil_matrix((n + 1, n))
+    for i in range(n - 1):
+        ends[i + 1, i] = h[i + 1] / (h[i] + h[i + 1])
+        ends[i + 1, i + 1] = h[i] / (h[i] + h[i + 1])
+    columns = np.zeros((n + 1, 2))
+    last = (n, [n - 2, n - 1], x[-1] + 0.5 * h[-1])
+    for side, (row, pair, at) in enumerate(((0, [0, 1], 0.0), last)):
+        if given[side]:
+            columns[row, side] = 1.0
+        else:
+            ends[row, pair] = fornberg_weights(at, x[pair], 0)
+    diff = sp.diags([-1.0 / h, 1.0 / h], [0, 1], shape=(n, n + 1)).tocsr()
+    return (diff @ ends.tocsr()).tocsr(), diff @ columns
+
+
+def _flux_form(grid) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Return d/dx on the free surface in flux form, (n_fs, n_fs) and (n_fs, 2), 1/m.
+
+    :func:`_flux_derivative` along each side, its end at the waterline given (second
+    matrix: on the upstream and the downstream waterline's value), the outer end
+    extrapolated.  See :class:`_Layout`.
+    """
+    D_up, wl_up = _flux_derivative(grid.lengths[grid.index("fs_up")], (False, True))
+    D_down, wl_down = _flux_derivative(grid.lengths[grid.index("fs_down")], (True, False))
+    wl = np.vstack([np.column_stack([wl_up[:, 1], 0 * wl_up[:, 1]]),
+                    np.column_stack([0 * wl_down[:, 0], wl_down[:, 0]])])
+    return sp.block_diag([D_up, D_down]).tocsr(), sp.csr_matrix(wl)
 
 
 def _waterline_velocity(model: TimeDomainModel) -> tuple[np.ndarray, np.ndarray]:
@@ -211,13 +301,14 @@ def _state_primitives(model: TimeDomainModel, lay: _Layout) -> dict:
         "wl_t": phi_t[wl], "wl_x": fs_x[lay.at],
         "fs_t": phi_t[fs], "fs_x": fs_x, "fs_z": phin0[fs],
         "fs_zt": phin_t[fs], "fs_xz": lay.dx_fs @ phin0[fs], "fs_xt": lay.dx_fs @ phi_t[fs],
+        "fs_rest": lay.rest @ phi0 + diag(lay.rest_z) @ phin0[fs],
     }
 
 
 def _incident_primitives(n_hull: int, lay: _Layout) -> dict:
     """Return the same primitive fields as selections of the stacked incident values.
 
-    Values 't', 'x', 'z', 'xt', 'zt', 'xz' (:data:`_INCIDENT_KEYS`, stacked in that order)
+    Values 't', 'x', 'z', 'xt', 'zt', 'xz', 'xx' (:data:`_INCIDENT_KEYS`, stacked in that order)
     at the hull points, the four waterline columns and the free-surface panels.
     """
     n_wl = len(lay.wl)
@@ -234,7 +325,10 @@ def _incident_primitives(n_hull: int, lay: _Layout) -> dict:
             "grad_t": [key("xt", h), key("zt", h)],
             "wl_t": key("t", w_part), "wl_x": key("x", w_part),
             "fs_t": key("t", f_part), "fs_x": key("x", f_part), "fs_z": key("z", f_part),
-            "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part), "fs_xt": key("xt", f_part)}
+            "fs_zt": key("zt", f_part), "fs_xz": key("xz", f_part), "fs_xt": key("xt", f_part),
+            "fs_rest": (sp.diags(lay.rest_xx) @ key("xx", f_part)
+                        + sp.diags(lay.rest_x) @ key("x", f_part)
+                        + sp.diags(lay.rest_z) @ key("z", f_part))}
 
 
 def _fields_of(f: dict, model: TimeDomainModel, lay: _Layout,
@@ -245,7 +339,8 @@ def _fields_of(f: dict, model: TimeDomainModel, lay: _Layout,
     -(phi_t + W phi_x) / g (2), sum_p n ds . grad p1 with
     grad p1 = -rho (grad phi_t + H_s grad phi + H_phi V) (4, [k, j] of F_k = sum_j X_j),
     the mean potential's hull data weighted by ``hull_w`` (4, the same [k, j]), r at
-    the two waterlines (2), and on the free surface zeta, phi_x, phi_z, q (4 n_fs).
+    the two waterlines (2), on the free surface zeta, phi_x, phi_z, q (4 n_fs), and
+    phi_x at the two waterlines from the hull's own grad phi (2).
     The Hessian of phi on the hull, symmetric and traceless, from H t = d(grad phi)/ds.
     """
     P, rho, g = model.pressure, model.spec.rho, model.spec.g
@@ -272,13 +367,26 @@ def _fields_of(f: dict, model: TimeDomainModel, lay: _Layout,
     # so that P2 = |grad phi|^2 / 2 + zeta q.
     zeta_fs = -(f["fs_t"] + diag(W_fs) @ f["fs_x"]) / g
     q = f["fs_zt"] + diag(W_fs) @ f["fs_xz"] + diag(H_fs[:, 1, 1]) @ f["fs_z"]
-    # The hull data psi_n = a (n . X) - b (t . X) weighted: [k, j] of F_k = sum_j X_j.
-    psi_hull = [sp.csr_matrix(hull_w[k] * nrm[:, j]) @ a - sp.csr_matrix(hull_w[k] * t[:, j]) @ b
-                for k in range(2) for j in range(2)]
+    # The hull data psi_n = a (n . X) - b (t . X) weighted: [k, j] of F_k = sum_j X_j, with H t
+    # in flux form ending at the corner's gradient (V, phi_z): phi_x the wall's, read on the
+    # hull (the body condition), phi_z the free surface's own phi_n, so that the hull's
+    # inflow is exactly X1 times phi_z's difference between the corners.
+    own_x = f["grad_own"][0]
+    wall = [[sp.csr_matrix(lay.hull_ends[0]) @ own_x[:2],
+             sp.csr_matrix(lay.hull_ends[1]) @ own_x[-2:]],
+            [sp.csr_matrix(w) @ f["fs_z"][at[2 * j : 2 * j + 2]] for j, w in enumerate(wl_w)]]
+    ht_c = [lay.hull_flux @ g_own + lay.hull_flux_wl @ sp.vstack(wall[i])
+            for i, g_own in enumerate(f["grad_own"])]
+    a_c = diag(t[:, 0]) @ ht_c[0] + diag(t[:, 1]) @ ht_c[1]
+    b_c = diag(nrm[:, 0]) @ ht_c[0] + diag(nrm[:, 1]) @ ht_c[1]
+    psi_hull = [sp.csr_matrix(hull_w[k] * nrm[:, j]) @ a_c
+                - sp.csr_matrix(hull_w[k] * t[:, j]) @ b_c for k in range(2) for j in range(2)]
     r_fs = f["fs_xt"] + diag(H_fs[:, 0, 0]) @ f["fs_x"] + diag(H_fs[:, 0, 1]) @ f["fs_z"]
     r_wl = [sp.csr_matrix(w) @ r_fs[at[2 * j : 2 * j + 2]] for j, w in enumerate(wl_w)]
+    # The rest of the model's free-surface condition at each waterline (E = rest above).
+    rest_wl = [sp.csr_matrix(w) @ f["fs_rest"][at[2 * j : 2 * j + 2]] for j, w in enumerate(wl_w)]
     return canonical_csr(sp.vstack([gx, gz, *zeta, *motion, *psi_hull, *r_wl, zeta_fs,
-                                    f["fs_x"], f["fs_z"], q]))
+                                    f["fs_x"], f["fs_z"], q, *wall[0], *rest_wl]))
 
 
 class SecondOrderForce:
@@ -365,34 +473,28 @@ class SecondOrderForce:
     def _build_mean_potential(self, model: TimeDomainModel, lay: _Layout) -> np.ndarray:
         """Build the mean second-order potential's force, a fixed linear form in its data.
 
-        On the free surface in G = zeta phi_x - W P2 / g through psi_z = dG/dx, on the hull
-        in psi_n = -n . H_phi X - 1/2 X X : n . grad H (:mod:`cylinder_hydro.mean_potential`).
-        Returns the weights (2, n_hull) on the hull data psi_n.
+        On the free surface in G = zeta phi_x - W P2 / g through psi_z = dG/dx in flux form
+        (:class:`_Layout`), with G at each waterline zeta phi_x of the wall plus X1 E
+        (W = 0 there, a stagnation point of the double body; E the rest of the model's
+        free-surface condition, :class:`_Layout`); on the hull in psi_n = -n . H_phi X
+        - 1/2 X X : n . grad H (:mod:`cylinder_hydro.mean_potential`), H_phi t in flux
+        form ending at the corner's gradient.  Returns the weights (2, n_hull) on the hull
+        data psi_n.
         """
-        spec, grid, P = model.spec, model.grid, model.pressure
-        c = spec.hull.half_beam
-        fs, up, down = lay.fs, lay.up, lay.down
-        x_fs = grid.midpoints[fs, 0]
-        psi_weights = MeanPotential(grid, P, model.influence).force_weights()
+        fs = lay.fs
+        psi_weights = MeanPotential(model.grid, model.pressure, model.influence).force_weights()
         # The data conserve mass: what flows into the hull is the Stokes transport that the
-        # surface layer carries at the waterline (an identity of harmonic phi), so over the
-        # hull and the free surface out to a distance a the net flux is G(a) - G(-a).  The
-        # discretisation does not quite conserve it at the corner, where a swaying
-        # wall-sided hull makes phi's second derivatives log-singular; the imbalance q would
-        # act as a line source, whose force in the stream is rho U q (all of the
-        # forced-sway near/far gap, docs/drift.md section 9).  So it is taken off the data,
-        # half on the free-surface panel at each waterline: F = w . d - c l(d), l the net
-        # flux within half a wavelength of the waterlines less G's difference there (far
-        # enough for G to be smooth, near enough to stay off damping zones and truncations).
-        lengths = grid.lengths
-        c_wl = 0.5 * (psi_weights[:, up[-1]] / lengths[up[-1]]
-                      + psi_weights[:, down[0]] / lengths[down[0]])
-        k_up, k_down = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
-        inside = (x_fs > -c - np.pi / k_up) & (x_fs < c + np.pi / k_down)
-        edges = np.zeros(len(fs))
-        edges[[np.flatnonzero(inside)[0], np.flatnonzero(inside)[-1]]] = -1.0, 1.0
-        w_G = ((psi_weights[:, fs] - np.outer(c_wl, lengths[fs] * inside)) @ lay.dx_fs.toarray()
-               + np.outer(c_wl, edges))  # (2, n_fs), on G
+        # surface layer carries at the waterline, where phi_x is the wall's velocity (an
+        # identity of harmonic phi, docs/drift.md section 2a).  A net flux left at the corner
+        # would act as a line source, whose force in the stream is rho U q.  The panels next
+        # to the corner get phi_x from differences of a potential whose discrete error there
+        # is a fixed fraction of a panel times its gradient, so G read from them misses the
+        # corner's transport by a few per cent at any panel size; the flux form takes G at
+        # the waterline from the wall and telescopes, so the free surface's net flux is
+        # exactly G's difference between the far ends and the waterlines.
+        w_fs = psi_weights[:, fs]
+        w_G = np.asarray((lay.flux_fs.T @ w_fs.T).T)  # (2, n_fs), on G
+        self._wl_transport = np.asarray((lay.flux_wl.T @ w_fs.T).T)  # (2, 2), on G_wl
         # On the products (zeta phi_x, phi_x^2, phi_z^2, zeta q) of the free-surface fields:
         # G = zeta phi_x - W (|grad phi|^2 / 2 + zeta q) / g.
         w_W = w_G * (lay.W_fs / self.g)
@@ -400,8 +502,9 @@ class SecondOrderForce:
         panel = np.tile(np.arange(len(fs)), 4)
         self._fs_pairs = tuple(np.repeat(f, len(fs)) * len(fs) + panel
                                for f in ([0, 1, 2, 0], [1, 1, 2, 3]))
-        hull_w = psi_weights[:, model.hull_rows] - np.outer(c_wl, P.lengths)  # on psi_n
-        self._psi_steady = -0.5 * np.einsum("kp,pi,pjil->kjl", hull_w, P.normals, lay.dH)
+        hull_w = psi_weights[:, model.hull_rows]  # on psi_n
+        self._psi_steady = -0.5 * np.einsum("kp,pi,pjil->kjl", hull_w, model.pressure.normals,
+                                            lay.dH)
         return hull_w
 
     def _build_setup_strip(self, model: TimeDomainModel, lay: _Layout) -> None:
@@ -483,6 +586,9 @@ class SecondOrderForce:
                 outer(k, zr[j], zr[j], self._wl_weights[j, k])  # waterline
                 outer(k, unit(h2 + 2 + 2 * k + j), unit(ny + j), 1.0)  # motion
                 outer(k, unit(h2 + 6 + 2 * k + j), unit(ny + j), 1.0)  # mean potential, hull
+                # ... and at the waterline: G = zeta phi_x of the wall + X1 E.
+                outer(k, unit(h2 + j), unit(ny - 4 + j), self._wl_transport[k, j])
+                outer(k, unit(X0), unit(ny - 2 + j), self._wl_transport[k, j])
                 for m in range(2):  # steady and the mean potential's X X part
                     outer(k, unit(ny + j), unit(ny + m),
                           self._steady[k, j, m] + self._psi_steady[k, j, m])
@@ -584,6 +690,7 @@ class SecondOrderForce:
         # Mean potential: the integrand whose time mean is -rho int grad Phi . grad <phi2> n ds.
         fs = y[h2 + 12 :]
         mean_potential = (self._fs_products @ (fs[self._fs_pairs[0]] * fs[self._fs_pairs[1]])
+                          + self._wl_transport @ (y[h2 : h2 + 2] * y[-4:-2] + X[0] * y[-2:])
                           + y[h2 + 6 : h2 + 10].reshape(2, 2) @ X + (self._psi_steady @ X) @ X)
         px, pz, q = (fs[self._setup_rows] * self._setup_extrapolation).reshape(3, 2, 2).sum(-1)
         r = y[h2 + 10 : h2 + 12]

@@ -110,27 +110,33 @@ def test_forced_sway_in_current_radiates_the_work_done(fn):
 
 
 @pytest.mark.parametrize("fn", [
-    pytest.param(-0.07, marks=pytest.mark.slow), pytest.param(0.035, marks=pytest.mark.slow),
-    0.07, pytest.param(0.14, marks=pytest.mark.slow)])
+    pytest.param(-0.07, marks=pytest.mark.slow), pytest.param(-0.035, marks=pytest.mark.slow),
+    pytest.param(0.035, marks=pytest.mark.slow), 0.07, pytest.param(0.14, marks=pytest.mark.slow)])
 def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
-    # 2.9 / 2.8 / 2.4 times the flux at Fn = 0.035 / 0.07 / 0.14 if the mean potential's
-    # free-surface data drop G at the waterline (a spurious source there) or keep the
-    # corner's net flux q, whose force is rho U q; SecondOrderForce keeps G one-sided, takes
-    # no difference across the corner and takes q off (docs/drift.md sections 2a, 9).
-    # Measured near/far 0.987 at Fn = 0.07 (1.071 without taking q off); 0.962 / 0.974 /
-    # 0.973 at Fn = -0.07 / 0.035 / 0.14 with zones of 1.5 wavelengths and differences
-    # across the corner.
+    # The mean potential's data conserve mass at the corner with no balance imposed
+    # (test_corner_balance.py): measured near/far 0.989 / 1.013 / 1.012 / 0.990 / 0.991 at
+    # Fn = -0.07 / -0.035 / 0.035 / 0.07 / 0.14.  G read from the free-surface panels' own
+    # phi_x next to the corner and no set-up term E leave a net flux q there, a line source
+    # whose force is rho U q: near/far 1.07 at Fn = 0.07 (docs/drift.md section 2a).
     near, far, _ = _forced(fn, 0.8, "sway")
-    assert abs(far) > 0.02
-    assert near == pytest.approx(far, rel=0.05)
+    assert abs(far) > 0.01
+    assert near == pytest.approx(far, rel=0.02)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="near field 2.2 % below the far field at Fn 0.105, w0 0.8, with or "
+                          "without an imposed mass balance: not the corner's (docs/drift.md)")
+def test_forced_sway_at_fn_0105_near_field_equals_momentum_flux():
+    # Measured near/far 0.978 (0.975 with the balance imposed on one-sided corner data).
+    near, far, _ = _forced(0.105, 0.8, "sway")
+    assert near == pytest.approx(far, rel=0.02)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("grid", [(("n_hull", 320),), (("fs_refinement", 8.0),)])
 def test_forced_sway_near_field_meets_the_flux_on_finer_corner_grids(grid):
-    # The corner's mass imbalance moves with the panels there (net flux 5.3 % of the hull's
-    # inflow on the drift grid, 7.2 % with twice the hull panels, 4.6 % with panels at the
-    # waterline twice as fine); once conservation is imposed the near field hardly does
-    # (measured near/far 0.987 / 0.984 / 0.992, docs/drift.md section 2a).
+    # Twice the hull panels (and with them the free surface's at the waterline) and a
+    # finer free surface: measured near/far 0.994 / 0.992 (0.990 on the drift grid).
     near, far, _ = _forced(0.07, 0.8, "sway", grid)
-    assert near == pytest.approx(far, rel=0.05)
+    assert near == pytest.approx(far, rel=0.02)

@@ -12,11 +12,12 @@ import pytest
 import scipy.linalg as la
 
 from cylinder_hydro.coefficients import Case, ramp
+from cylinder_hydro.conditions import segment_derivative
 from cylinder_hydro.differences import fornberg_weights
 from cylinder_hydro.mean_potential import MeanPotential
 from cylinder_hydro.model import TimeDomainModel
 from cylinder_hydro.second_order import SecondOrderForce
-from cylinder_hydro.waves import IncidentWave, PointPhasors, outgoing_wavenumbers
+from cylinder_hydro.waves import IncidentWave, PointPhasors
 
 
 @pytest.fixture(scope="module")
@@ -185,7 +186,7 @@ def _plain_second_order_force(force, model, wave, t, X):
 
     phi_x, phi_xt = np.zeros(model.grid.size), np.zeros(model.grid.size)
     phi_x[fs], phi_xt[fs] = d_dx(st.phi[0, fs]), d_dx(phi_t[fs])
-    zr = []
+    zr, zeta_wl = [], []
     for side, sign in ((model.grid.index("fs_up")[-2:], -1.0),
                        (model.grid.index("fs_down")[:2], 1.0)):
         xs = model.grid.midpoints[side, 0]
@@ -198,6 +199,7 @@ def _plain_second_order_force(force, model, wave, t, X):
             W.append(model.flow.velocity(pt)[0, 0])
             Q.append((model.flow.velocity(pt) @ model.flow.hessian(pt)[0])[0])
         zeta = -(w @ (phi_t[side] + dw["t"]) + (2 * W[0] - W[1]) * (w @ phi_x_side)) / g
+        zeta_wl.append(zeta)
         zr.append(zeta - X[1] - X @ (2 * Q[0] - Q[1]) / g)
     n_wl = -np.array([[-c, -model.spec.hull.centre_z], [c, -model.spec.hull.centre_z]])
     terms["waterline"] = 0.5 * rho * g * np.array(zr) ** 2 @ (n_wl / c)
@@ -242,21 +244,51 @@ def _plain_second_order_force(force, model, wave, t, X):
     zeta = -(phi_t[fs] + df["t"] + W * px) / g
     G = np.zeros(model.grid.size)
     G[fs] = zeta * px - W / g * (0.5 * (px**2 + pz**2) + zeta * (pzt + W * pxz + Pzz * pz))
-    flux = np.zeros(model.grid.size)
-    flux[fs] = d_dx(G[fs])
-    flux[rows] = -(np.einsum("pi,pij,pj->p", n_hat, hess, np.tile(X, (len(rows), 1)))
-                   + 0.5 * np.einsum("pi,pik,k->p", n_hat, dH, X))
-    # Mass conservation within half a wavelength of the waterlines: the net flux there made
-    # G's difference across, the rest off the two free-surface panels at the waterlines.
+    # The corner's gradient: phi_x the wall's (grad_own extrapolated along the hull), phi_z
+    # the free surface's phi_n (extrapolated along it); and E, the model's free-surface
+    # condition beyond a1 = 2W, a2 = W', g: (a3 phi_xx + a4 phi_x) / g + (g_e / g - 1) phi_z.
     lengths = model.grid.lengths
-    k_up, k_down = outgoing_wavenumbers(model.spec.omega_e, model.spec.current, g)
-    region = np.zeros(model.grid.size, bool)
-    region[model.hull_rows] = True
-    region[fs] = (x > -c - np.pi / k_up) & (x < c + np.pi / k_down)
-    edge = fs[region[fs]][[0, -1]]
-    excess = (flux * region) @ lengths - (G[edge[1]] - G[edge[0]])
-    for i in (up[-1], down[0]):
-        flux[i] -= 0.5 * excess / lengths[i]
+    s_ends = (-0.5 * P.lengths[0], s[-1] + 0.5 * P.lengths[-1])
+    coef = model.operators.fs
+    sign_u = int(np.sign(model.spec.current))
+    d1 = sum(segment_derivative(model.grid, n, 1, sign_u) for n in ("fs_up", "fs_down"))
+    d2 = sum(segment_derivative(model.grid, n, 2) for n in ("fs_up", "fs_down"))
+    E = np.zeros(model.grid.size)
+    E[fs] = ((coef.a3 * ((d2 @ st.phi[0])[fs] + df["xx"]) + coef.a4 * ((d1 @ st.phi[0])[fs]
+                                                                     + df["x"])) / g
+             + (coef.gravity / g - 1.0) * pz)
+    corner = []
+    for j, (ends, side, sign) in enumerate(((slice(0, 2), up[-2:], -1.0),
+                                            (slice(-2, None), down[:2], 1.0))):
+        w = fornberg_weights(sign * c, model.grid.midpoints[side, 0], 0)
+        corner.append((np.polyval(np.polyfit(s[ends], grad_own[ends, 0], 1), s_ends[j]),
+                       w @ (st.phin[0, side] + wave.derivatives(
+                           model.grid.midpoints[side, 0], 0 * side, t)["z"]),
+                       w @ E[side]))
+    # psi_z = dG/dx in flux form: G's difference across each panel over its length, G at
+    # the ends between panels interpolated, at the truncation extrapolated, and at the
+    # waterline zeta phi_x of the wall + X1 E.
+    flux = np.zeros(model.grid.size)
+    for side, j in ((up, 0), (down, 1)):
+        xs, Gs = model.grid.midpoints[side, 0], G[side]
+        ends = np.append(model.grid.start[side, 0], model.grid.end[side[-1], 0])
+        G_ends = np.interp(ends, xs, Gs)
+        outer = 0 if j == 0 else -1
+        pair = slice(0, 2) if j == 0 else slice(-2, None)
+        G_ends[outer] = np.polyval(np.polyfit(xs[pair], Gs[pair], 1), ends[outer])
+        G_ends[-1 - outer] = zeta_wl[j] * corner[j][0] + X[0] * corner[j][2]
+        flux[side] = np.diff(G_ends) / lengths[side]
+    # The hull data from H t in flux form: grad_own interpolated to the ends between panels,
+    # the corner's gradient at the waterlines.
+    s_all = np.concatenate([[s_ends[0]], s, [s_ends[1]]])
+    s_mid_ends = np.concatenate([[s_ends[0]], s[:-1] + 0.5 * P.lengths[:-1], [s_ends[1]]])
+    g_ends = np.column_stack([np.interp(s_mid_ends, s_all, np.concatenate(
+        [[corner[0][i]], grad_own[:, i], [corner[1][i]]])) for i in range(2)])
+    Ht_c = np.diff(g_ends, axis=0) / P.lengths[:, None]
+    a_c, b_c = np.sum(Ht_c * t_hat, axis=1), np.sum(Ht_c * n_hat, axis=1)
+    hess_c = a_c[:, None, None] * tt + b_c[:, None, None] * (tn + tn.transpose(0, 2, 1))
+    flux[rows] = -(np.einsum("pi,pij,pj->p", n_hat, hess_c, np.tile(X, (len(rows), 1)))
+                   + 0.5 * np.einsum("pi,pik,k->p", n_hat, dH, X))
     mp = MeanPotential(model.grid, P, model.influence)
     terms["mean_potential"] = mp.force(mp.solve(flux[mp.neumann])[0])
     return terms

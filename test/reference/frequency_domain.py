@@ -212,6 +212,22 @@ def _quarter_rule(n):
     return 0.25 * np.pi * (t + 1.0), 0.25 * np.pi * w
 
 
+def sway_hull_potential(nondim_omega, theta, n_multipoles=DEFAULT_MULTIPOLES):
+    """Sway radiation potential per unit velocity on the hull, nondimensional (complex).
+
+    phi_1 / (R X1'), X1' the sway velocity amplitude, at angles ``theta`` from the
+    downward vertical (|theta| <= pi / 2; pi / 2 is the downstream waterline); the same
+    Galerkin solution as :func:`solve`.
+    """
+    nu = float(nondim_omega) ** 2
+    nodes, weight = _quarter_rule(4 * n_multipoles + 80)
+    _, _, anti, anti_r = body_basis(nu, nodes, n_multipoles)
+    matrix = np.einsum("qi,q,qj->ij", anti, 2.0 * weight, anti_r, optimize=False)
+    rhs = np.einsum("qi,q,q->i", anti, 2.0 * weight, np.sin(nodes), optimize=False)
+    _, _, at, _ = body_basis(nu, np.asarray(theta, dtype=float), n_multipoles)
+    return at @ np.linalg.solve(matrix, rhs)
+
+
 @dataclass(frozen=True)
 class FrequencyDomainResult:
     """Reference quantities at one frequency, SI, per metre of length.
