@@ -155,19 +155,18 @@ class _Layout:
         # segment it takes phi's corner value from the hull or the vertical boundary.
         dx = (segment_derivative(grid, "fs_up", 1)
               + segment_derivative(grid, "fs_down", 1)).tocsr()
-        # The x-derivative of what is known on the free-surface panels alone (phi_n, the mean
-        # potential's G), one-sided at the segment ends: phi_n on the hull is not phi_z, and
-        # G has no value beyond the free surface (a zero corner value there puts a spurious
-        # source of the size of G at the waterline, which a swaying hull makes large).
+        # The x-derivative of what is known on the free-surface panels alone (phi and phi_n
+        # for the mean potential's data), one-sided at the segment ends: phi_n on the hull is
+        # not phi_z.
         dx_fs = sp.block_diag(
             [derivative_matrix(grid.midpoints[grid.index(name), 0], 1)
              for name in ("fs_up", "fs_down")]).tocsr()
         # The discrete potential is not continuous at the waterline corner: the value each
         # side extrapolates to the corner differs by a fraction of a panel times phi's
         # gradient, so a difference across the corner errs by that over the panel size,
-        # which grows as the other side is refined.  The second derivatives there (the hull's
-        # Hessian, the free surface's phi_x in the mean potential's G) are taken on each
-        # side alone (docs/drift.md, section 2a).
+        # which grows as the other side is refined.  The derivatives there are taken on each
+        # side alone, and the mean potential's data end at the corner's gradient and
+        # transport read where they are normal derivatives (docs/drift.md, section 2a).
         lengths = model.pressure.lengths
         s_hull = 0.5 * lengths[0] + np.concatenate(
             [[0.0], np.cumsum(0.5 * (lengths[1:] + lengths[:-1]))])
@@ -339,8 +338,8 @@ def _fields_of(f: dict, model: TimeDomainModel, lay: _Layout,
     -(phi_t + W phi_x) / g (2), sum_p n ds . grad p1 with
     grad p1 = -rho (grad phi_t + H_s grad phi + H_phi V) (4, [k, j] of F_k = sum_j X_j),
     the mean potential's hull data weighted by ``hull_w`` (4, the same [k, j]), r at
-    the two waterlines (2), on the free surface zeta, phi_x, phi_z, q (4 n_fs), and
-    phi_x at the two waterlines from the hull's own grad phi (2).
+    the two waterlines (2), on the free surface zeta, phi_x, phi_z, q (4 n_fs), phi_x at
+    the two waterlines from the hull's own grad phi (2) and E there (2, :class:`_Layout`).
     The Hessian of phi on the hull, symmetric and traceless, from H t = d(grad phi)/ds.
     """
     P, rho, g = model.pressure, model.spec.rho, model.spec.g

@@ -92,7 +92,7 @@ def test_motion_terms_at_zero_current_match_the_one_sided_wave_maker():
 
 @pytest.mark.parametrize("fn", [0.07, 0.14])
 def test_forced_heave_in_current_near_field_equals_momentum_flux(fn):
-    # Measured near/far 0.994 (Fn = 0.07) and 0.997 (0.14), the current's share of the
+    # Measured near/far 0.999 (Fn = 0.07) and 1.001 (0.14), the current's share of the
     # flux (the rho U sigma terms) 0.09 and 0.21 of 1/2 rho g: it is exercised.
     near, far, power = _forced(fn, 0.8, "heave")
     assert near == pytest.approx(far, rel=0.02)
