@@ -151,15 +151,15 @@ def test_near_field_equals_momentum_flux_with_current(fn, free):
 def test_free_body_near_heave_resonance_in_current():
     # The free body's hardest point: its gap comes with the sway, and closes only with
     # mean-potential data that conserve mass at the waterline (test_drift_forced;
-    # docs/drift.md, section 9).  Measured 0.996.
+    # docs/drift.md, section 9).  Measured 1.001.
     res = _drift(0.8, 0.14, True)
     assert abs(res.rao[0]) > 0.3  # the body sways
     assert res.mean_force[0] == pytest.approx(res.far_field, rel=0.05)
 
 
 def test_near_field_consistent_to_u_squared_closes_the_gap_at_fn_0_14():
-    # Eq. (13) alone is 17 % below the momentum flux here (measured 0.825); with the mean
-    # second-order potential and the set-up strip 1.001 (docs/drift.md, sections 2, 9).
+    # Eq. (13) alone is 17 % below the momentum flux here (measured 0.826); with the mean
+    # second-order potential and the set-up strip 0.995 (docs/drift.md, sections 2, 9).
     res = _drift(1.0, 0.14, False)
     c = res.components
     without = res.mean_force[0] - c["mean_potential"][0] - c["setup"][0]
