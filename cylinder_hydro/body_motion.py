@@ -59,13 +59,26 @@ s^3 + w_f s^2 + W^2 s + k w_f / M = 0, has a triple root at -W / sqrt(3): the ri
 mode is critically damped, far below the sea, and the low-pass in the feedback keeps
 it stable for any c > 0 (Routh). At a wave frequency w the centring adds a dynamic
 stiffness k + c i w w_f / (w_f + i w): M W^2 (1 - 8/9 w_f^2 / (w_f^2 + w^2)) in phase
-with X, 0.16 % of M w^2 at the tuning frequency (0.8 % at 0.45 of it), and
-8/9 M W^2 w_f w / (w_f^2 + w^2) in quadrature, 0.01 %.
+with X, 1.4 % of M w^2 at the tuning frequency (6.0 % at 0.45 of it), and
+8/9 M W^2 w_f w / (w_f^2 + w^2) in quadrature, 0.26 % (2.4 %). W is a compromise: the
+slow mode's decay time falls as 1 / W and its excursion for a given impulse as 1 / W,
+the cost in the wave band grows as W^2 (docs/irregular.md has the figures).
 
 A model taken into use while another steps (a retuning) starts from rest; its body
-follows the stepping model's motion (prescribed, ramped in with the wave) until it is
-blended in, and moves freely from that state on, its slow velocities and the start
-centring's fade included: a switch never restarts the motion.
+follows the stepping model's motion (prescribed, ramped in with the wave), its slow
+velocities and the start centring's fade included, so that a switch never restarts
+the motion. Past the ramp it moves freely, tied to the leader: a spring k_t and a
+damper c_t on the low-passed difference z_t of the sway velocities,
+
+    force on the sway = - k_t (X - X_l) - c_t z_t,   z_t' = w_t (X' - X_l' - z_t),
+
+k_t = M (TIE_SPRING w_tune^2), w_t = TIE_CUTOFF w_tune, c_t w_t = M (TIE_DAMPING
+w_tune^2), until it is blended in, when the tie is cut. The ramp leaves the new model a
+radiation memory of the ramped motion, not of the leader's: released at once, the
+difference would reach the free sway as an impulse, its slow mode then decaying by the
+steady centring alone. Tied, the difference's slow mode is well damped, at about
+0.2 w_tune, and has decayed when the tie is cut; the tie's force at the cut is of
+the size of the models' small difference in wave response, whose impulse is small.
 """
 
 from __future__ import annotations
@@ -82,12 +95,16 @@ from .motions import mass_matrix, restoring_matrix
 #: Centring frequency W of the free sway over the tuning frequency (see the module
 #: docstring): the rigid-body mode is critically damped, its roots at -W / sqrt(3), at a
 #: cost of at most (SWAY_CENTRING w_tune / w)^2 in the sway response at wave frequency w.
-SWAY_CENTRING = 0.04
+SWAY_CENTRING = 0.12
 #: The start centring (module docstring), over the tuning frequency w_tune: the spring
 #: M (START_SPRING w_tune^2), the damper's low-pass START_CUTOFF w_tune and its
 #: high-frequency stiffness M (START_DAMPING w_tune^2), faded out over START_PERIODS
 #: periods after the ramp.
 START_SPRING, START_CUTOFF, START_DAMPING, START_PERIODS = 0.02, 0.25, 0.1, 8.0
+#: The tie of a new model's body to the stepping model's (module docstring), over w_tune:
+#: the spring M (TIE_SPRING w_tune^2) on the sway less the leader's, the damper's low-pass
+#: TIE_CUTOFF w_tune and its high-frequency stiffness M (TIE_DAMPING w_tune^2).
+TIE_SPRING, TIE_CUTOFF, TIE_DAMPING = 0.08, 0.5, 0.4
 
 
 def start_weight(faded: float) -> float:
@@ -127,6 +144,10 @@ class DirectCoupling:
         The start centring's spring (N/m^2) and damper (N s/m^2) at full weight.
     start_cutoff : float
         Its low-pass (rad/s).
+    tie_spring, tie_damping : float
+        The tie to a leader's motion: k_t (N/m^2) and c_t (N s/m^2).
+    tie_cutoff : float
+        Its low-pass w_t (rad/s).
     dt : float
         Time step (s).
     """
@@ -155,6 +176,9 @@ class DirectCoupling:
         self.start_spring = START_SPRING * M * w_tune ** 2
         self.start_cutoff = START_CUTOFF * w_tune
         self.start_damping = START_DAMPING * M * w_tune ** 2 / self.start_cutoff
+        self.tie_spring = TIE_SPRING * M * w_tune ** 2
+        self.tie_cutoff = TIE_CUTOFF * w_tune
+        self.tie_damping = TIE_DAMPING * M * w_tune ** 2 / self.tie_cutoff
         self.dt = spec.dt
         dt, Kv = self.dt, self.force[:, 2:]
         self._stiffness = self.restoring - self.force[:, :2]  # R - K_x
@@ -162,9 +186,10 @@ class DirectCoupling:
         # A low-pass z by the trapezoidal rule: z(i+1) = p z + q (X' + X'(i+1)),
         # p = (1 - a) / (1 + a), q = a / (1 + a), a = cutoff dt / 2; X'(i+1) = V* + dt/2 X''
         # makes its damping force implicit in X'' as the rest.
-        self._slow, self._start = (
-            ((1 - a) / (1 + a), a / (1 + a)) for a in (self.slow_cutoff * dt / 2,
-                                                       self.start_cutoff * dt / 2))
+        self._slow, self._start, self._tie = (
+            ((1 - a) / (1 + a), a / (1 + a)) for a in (
+                self.slow_cutoff * dt / 2, self.start_cutoff * dt / 2,
+                self.tie_cutoff * dt / 2))
         self._implicit = self.mass + self._stiffness * dt * dt / 4 - Kv * dt / 2
         self._implicit[0, 0] += self.slow_damping * self._slow[1] * dt / 2
         self._solve = np.linalg.inv(self._implicit)
@@ -184,6 +209,8 @@ class BodyMotion:
         self._state = np.zeros((3, 2))  # X (m), X' (m/s), X'' (m/s^2)
         self.slow_velocity = 0.0  # z (m/s), the steady centring's low-passed X'_sway
         self.start_velocity = 0.0  # (m/s) the start centring's
+        self.tie_velocity = 0.0  # (m/s) the tie's low-passed X'_sway less the leader's
+        self._relative = 0.0  # (m/s) X'_sway less the leader's, at the last level
         self._y = np.zeros(4)
 
     @property
@@ -198,32 +225,41 @@ class BodyMotion:
 
     def step(self, model: TimeDomainModel, force0: np.ndarray,
              leader: BodyMotion | None = None, gain: float = 1.0,
-             start: float = 0.0) -> np.ndarray:
+             start: float = 0.0, tied: bool = False) -> np.ndarray:
         """Take the motion at the model's newest level; return the coupled force (N/m).
 
         ``model`` has just stepped with the incident forcing alone and ``force0`` (N/m)
-        is the force of that level. Free (``leader`` None): the motion solving
-        M X'' + R X = F - (c z + start (k_s X + c_s z_s)) e_sway there (the centrings of
-        the module docstring, the start's at weight ``start``). Following:
-        ``gain`` times the ``leader``'s motion and slow velocity (already stepped to
-        this level). The stepper's newest level is corrected by the motion's radiation,
-        and the coupled force F0 + K_x X + K_v X' returned.
+        is the force of that level. Free (no ``leader``, or ``tied`` to one): the motion
+        solving M X'' + R X = F - (c z + start (k_s X + c_s z_s)
+        + k_t (X - X_l) + c_t z_t) e_sway there (the centrings of the module
+        docstring, the start's at weight ``start``, the tie to the ``leader``'s motion
+        X_l if ``tied``, z_t the low-passed X'_sway less the leader's). Following
+        (a ``leader``, not ``tied``): ``gain`` times the ``leader``'s motion and slow
+        velocities. The ``leader`` is already stepped to this level. The stepper's
+        newest level is corrected by the motion's radiation, and the coupled force
+        F0 + K_x X + K_v X' returned.
         """
         c, s = self.coupling, self._state
-        if leader is None:
+        if leader is None or tied:
             dt = c.dt
             X = s[0] + dt * s[1] + dt * dt / 4 * s[2]
             V = s[1] + dt / 2 * s[2]
-            (p, q), (p_s, q_s) = c._slow, c._start
+            (p, q), (p_s, q_s), (p_t, q_t) = c._slow, c._start, c._tie
             z = p * self.slow_velocity + q * (s[1, 0] + V[0])  # without X''
             z_s = p_s * self.start_velocity + q_s * (s[1, 0] + V[0])
             rhs = force0 - c._stiffness @ X + c._damping @ V
             rhs[0] -= c.slow_damping * z
-            if start:
+            if start or tied:
                 k_s, c_s = start * c.start_spring, start * c.start_damping
                 rhs[0] -= k_s * X[0] + c_s * z_s
                 implicit = c._implicit.copy()
                 implicit[0, 0] += k_s * dt * dt / 4 + c_s * q_s * dt / 2
+                if tied:
+                    k_t, c_t = c.tie_spring, c.tie_damping
+                    lead = leader._state[1, 0]
+                    z_t = p_t * self.tie_velocity + q_t * (self._relative + V[0] - lead)
+                    rhs[0] -= k_t * (X[0] - leader._state[0, 0]) + c_t * z_t
+                    implicit[0, 0] += k_t * dt * dt / 4 + c_t * q_t * dt / 2
                 s[2] = np.linalg.solve(implicit, rhs)
             else:
                 s[2] = c._solve @ rhs
@@ -231,10 +267,14 @@ class BodyMotion:
             s[0] = X + dt * dt / 4 * s[2]
             self.slow_velocity = z + q * dt / 2 * s[2, 0]
             self.start_velocity = z_s + q_s * dt / 2 * s[2, 0]
+            if tied:
+                self.tie_velocity = z_t + q_t * dt / 2 * s[2, 0]
+                self._relative = s[1, 0] - lead
         else:
             s[:] = gain * leader._state
             self.slow_velocity = gain * leader.slow_velocity
             self.start_velocity = gain * leader.start_velocity
+            self.tie_velocity = self._relative = 0.0
         y = self._y
         y[:2], y[2:] = s[0], s[1]
         st = model.stepper

@@ -159,7 +159,8 @@ class ModelSlot:
         the linear force of the unsteady potential on the body: the exciting force of
         the restrained body, and for a free body the force of the coupled field
         (exciting plus radiation by the motion). A free body given a ``leader`` slot
-        (already stepped to this sample) follows its motion, ramped in with the wave.
+        (already stepped to this sample) follows its motion, ramped in with the wave,
+        and past the ramp moves freely, tied to it (:mod:`cylinder_hydro.body_motion`).
         """
         model = self.model
         self.forcing[:] = 0.0
@@ -186,7 +187,9 @@ class ModelSlot:
             else:
                 self.start_clock, self.start_fade = leader.start_clock, leader.start_fade
             start = start_weight(self.start_clock / self.start_fade)
-            force = self.body.step(model, force, follow, gain, start)
+            # Past its ramp a following body moves freely, tied to the leader's.
+            force = self.body.step(model, force, follow, gain, start,
+                                   follow is not None and gain == 1.0)
             self.X, self.X_dot = self.body.position, self.body.velocity
         second = self.second_order.instantaneous(values[m:], 0.0, self.X, self.X_dot)
         return force, second
@@ -244,8 +247,8 @@ def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
     """Step the pool's active and pending slots by one sample; blend the pending one in.
 
     Each slot reads its own span of the elevation window. A free body that is pending
-    follows the active one's motion until it is blended in; at the end of its blend the
-    pending slot is promoted.
+    follows the active one's motion, then moves tied to it, until it is blended in; at
+    the end of its blend the pending slot is promoted.
     """
     force, second, key, ready, age, band_top = ZERO, None, _NO_MODEL, False, 0.0, None
     X, X_dot = ZERO, ZERO
@@ -261,7 +264,7 @@ def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
         X, X_dot = active.X, active.X_dot
     if pending is not None:
         own = _own_window(window, span, pending)
-        # A free body follows the output's motion until it is blended in.
+        # A free body follows (then is tied to) the output's motion until it is blended in.
         leader = active if active is not None and pool.blend_weight(pending) == 0.0 \
             else None
         f_new, s_new = pending.step(own, leader)

@@ -4,7 +4,7 @@ The coupling rests on the step being linear in the body condition: the level ste
 with the incident forcing alone, corrected by the precomputed response to the motion,
 is the level stepped with both. And each free step's motion satisfies M X'' + R X = F
 with the force it returns, less the sway centrings' low-passed dampers (and the start
-spring) of cylinder_hydro.body_motion.
+spring, or the tie to a leader's motion) of cylinder_hydro.body_motion.
 """
 
 import copy
@@ -80,3 +80,41 @@ def test_free_step_satisfies_the_equation_of_motion(start):
         last = (X.copy(), V.copy(), acc.copy(), z, z_s)
     assert np.abs(body.position).max() > 0  # it moved
     assert abs(body.slow_velocity) > 0
+
+
+def test_tied_step_satisfies_the_equation_of_motion_and_carries_the_leader_state():
+    model = TimeDomainModel(Case.nondimensional(1.0, 0.0).model_spec())
+    coupling = DirectCoupling(model)
+    lead_model, same_model, mine = _copy(model), _copy(model), _copy(model)
+    leader, same, body = BodyMotion(coupling), BodyMotion(coupling), BodyMotion(coupling)
+    forcing = np.zeros(model.grid.size)
+    rng = np.random.default_rng(7)
+    dt = model.spec.dt
+    last = None
+    for i in range(30):
+        forcing[:] = 0.0
+        forcing[model.hull_rows] = 1e-3 * np.sin(0.3 * i) * rng.standard_normal(
+            len(model.pressure.points))
+        leader.step(lead_model, model.pressure.integrate(lead_model.step(forcing)))
+        tied = i >= 5  # followed (prescribed) first, then free and tied
+        # The same forcing as the leader's: the tie holds nothing, the motion is the same.
+        same.step(same_model, model.pressure.integrate(same_model.step(forcing)), leader,
+                  tied=tied)
+        np.testing.assert_allclose(same._state, leader._state, rtol=1e-9, atol=1e-18)
+        # Forcing of its own: the tie's spring and low-passed damper act on the difference.
+        force0 = model.pressure.integrate(mine.step(1.3 * forcing))
+        force = body.step(mine, force0, leader, tied=tied)
+        if not tied:
+            continue
+        X, V, acc = body._state
+        z_t, lead = body.tie_velocity, leader._state
+        centring = coupling.slow_damping * body.slow_velocity + coupling.tie_spring * (
+            X[0] - lead[0, 0]) + coupling.tie_damping * z_t
+        residual = coupling.mass @ acc + coupling.restoring @ X + [centring, 0.0] - force
+        assert np.all(np.abs(residual) <= 1e-9 * np.abs(force).max())
+        relative = V[0] - lead[1, 0]
+        if last is not None:  # z_t' = w_t (X' - X_l' - z_t), by the trapezoidal rule
+            rate = 0.5 * coupling.tie_cutoff * (relative - z_t + last[0] - last[1])
+            assert z_t == pytest.approx(last[1] + dt * rate, rel=1e-12, abs=1e-18)
+        last = (relative, z_t)
+    assert abs(body.position[0] - leader.position[0]) > 0 and body.tie_velocity != 0.0

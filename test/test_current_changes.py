@@ -339,9 +339,10 @@ def test_irregular_sea_fixed_body_current_step():
 def test_irregular_sea_free_body_current_step():
     # The force and the motion against the run at the final current through the same
     # record, the sway of both without its content below 0.3 of the peak: the free
-    # sway's slow mode (no restoring but the centrings) keeps what the switches give it,
-    # an offset of 1.9 cm in this run (docs/irregular.md). Measured: 10 builds (7 of the
-    # sea's retuning), force 0.47 % / 0.33 %, motion 0.43 % / 0.45 % (sway / heave).
+    # sway's slow mode (no restoring but the centrings) wanders by up to 1 mm from the
+    # constant-current run's after the switches (docs/irregular.md). Measured: 10 builds
+    # (7 of the sea's retuning), force 0.50 % / 0.38 %, motion 0.43 % / 0.49 % (sway /
+    # heave); scored whole, the sway's force 0.51 % and motion 2.8 %.
     _irregular_sequence('step', 'free', 2400, 6)
 
 

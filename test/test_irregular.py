@@ -212,11 +212,13 @@ def _without_low_frequencies(error, t, w_low):
 @pytest.mark.slow
 @pytest.mark.parametrize("latency", [0.0, 2.24])
 def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
-    # The free sway has no restoring and, at zero frequency, no damping: the impulses of
-    # the start and of each hand-over between models set it drifting and wandering at
-    # frequencies far below the sea's (docs/irregular.md), a mode no RAO holds. Its
-    # content below 0.3 of the peak (the sea lies in 0.45-1.75) is left out of the sway
-    # score; heave, with its restoring, is scored whole.
+    # The free sway has no restoring but the centrings and, at zero frequency, no
+    # damping: what the start and the hand-overs between models leave of its slow mode,
+    # and a slow force of the forecast at latency 0, make it wander at frequencies far
+    # below the sea's (docs/irregular.md), a mode no RAO holds. Its content below 0.3 of
+    # the peak (the sea lies in 0.45-1.75) is left out of the sway score; heave, with its
+    # restoring, is scored whole. Measured, sway / heave: 9.7 % / 8.1 % at latency 0,
+    # 0.97 % / 1.9 % at 2.24 s; the sway scored whole 12.4 % and 3.9 %.
     tp = 2.24
     comps, eta = _sea(tp, 3.3, 1, 100.0)
     scored = _scored(_run(eta, body="free", latency=latency))
