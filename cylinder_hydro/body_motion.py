@@ -53,32 +53,39 @@ sway velocity, z a first-order low-pass of X' at w_f,
     force on the sway = - k X - c z,   z' = w_f (X' - z),
 
 scaled by the centring frequency W = SWAY_CENTRING w_tune, W^2 M the added stiffness at
-high frequency, k + c w_f = M W^2: k = M W^2 / 9, w_f = sqrt(3) W, c w_f = 8/9 M W^2.
-The mode of a mass M on this spring and low-passed damper,
-s^3 + w_f s^2 + W^2 s + k w_f / M = 0, has a triple root at -W / sqrt(3): the rigid-body
-mode is critically damped, far below the sea, and the low-pass in the feedback keeps
-it stable for any c > 0 (Routh). At a wave frequency w the centring adds a dynamic
-stiffness k + c i w w_f / (w_f + i w): M W^2 (1 - 8/9 w_f^2 / (w_f^2 + w^2)) in phase
-with X, 1.4 % of M w^2 at the tuning frequency (6.0 % at 0.45 of it), and
-8/9 M W^2 w_f w / (w_f^2 + w^2) in quadrature, 0.26 % (2.4 %). W is a compromise: the
+high frequency, k + c w_f = M W^2. At low frequency the sway carries its added mass as
+well: a slow sway's inertia is M_e = mu M, mu = SWAY_INERTIA (2.0 for the half-immersed
+circle, fitted to a free decay of the coupled model, 2.2 at 0.4 m/s). The mode of M_e on
+this spring and low-passed damper, M_e s^3 + M_e w_f s^2 + M W^2 s + k w_f = 0, has a
+triple root at -a, a = W / sqrt(3 mu), with k = M W^2 / 9, w_f = 3 a = sqrt(3 / mu) W,
+c w_f = 8/9 M W^2: the rigid-body mode is critically damped, far below the sea, and the
+low-pass in the feedback keeps it stable for any c > 0 (Routh), whatever mu is. Of all
+spring, damper and low-pass with the same stiffness M W^2 at high frequency, the triple
+root decays fastest. At a wave frequency w the centring adds a dynamic stiffness
+k + c i w w_f / (w_f + i w): M W^2 (1 - 8/9 w_f^2 / (w_f^2 + w^2)) in phase with X,
+1.4 % of M w^2 at the tuning frequency (6.5 % at 0.45 of it), and
+8/9 M W^2 w_f w / (w_f^2 + w^2) in quadrature, 0.18 % (1.9 %). W is a compromise: the
 slow mode's decay time falls as 1 / W and its excursion for a given impulse as 1 / W,
 the cost in the wave band grows as W^2 (docs/irregular.md has the figures).
 
 A model taken into use while another steps (a retuning) starts from rest; its body
 follows the stepping model's motion (prescribed, ramped in with the wave), its slow
 velocities and the start centring's fade included, so that a switch never restarts
-the motion. Past the ramp it moves freely, tied to the leader: a spring k_t and a
-damper c_t on the low-passed difference z_t of the sway velocities,
+the motion. Past the ramp it moves freely, tied to the leader at a weight ``tie``: a
+spring and a damper on the low-passed difference z_t of the sway velocities,
 
-    force on the sway = - k_t (X - X_l) - c_t z_t,   z_t' = w_t (X' - X_l' - z_t),
+    force on the sway = - tie (k_t (X - X_l) + c_t z_t),   z_t' = w_t (X' - X_l' - z_t),
 
 k_t = M (TIE_SPRING w_tune^2), w_t = TIE_CUTOFF w_tune, c_t w_t = M (TIE_DAMPING
-w_tune^2), until it is blended in, when the tie is cut. The ramp leaves the new model a
-radiation memory of the ramped motion, not of the leader's: released at once, the
-difference would reach the free sway as an impulse, its slow mode then decaying by the
-steady centring alone. Tied, the difference's slow mode is well damped, at about
-0.2 w_tune, and has decayed when the tie is cut; the tie's force at the cut is of
-the size of the models' small difference in wave response, whose impulse is small.
+w_tune^2). The weight is 1 until TIE_FADE_PERIODS periods before the end of the blend
+and falls smoothly to 0 there, when the old model is dropped. The ramp leaves the new
+model a radiation memory of the ramped motion, not of the leader's: released at once,
+the difference would reach the free sway as an impulse, its slow mode then decaying by
+the steady centring alone. Tied, the difference's slow mode is well damped, at about
+0.2 w_tune. The tie also holds the new body's wave response to the leader's, which the
+models, tuned apart, give differently (tie forces of 0.3-2.6 N/m rms in the sea of
+docs/irregular.md): cut at once, that force, though of wave frequency, hands the slow
+mode an impulse; faded out over several periods it hands it little.
 """
 
 from __future__ import annotations
@@ -93,9 +100,12 @@ from .model import TimeDomainModel
 from .motions import mass_matrix, restoring_matrix
 
 #: Centring frequency W of the free sway over the tuning frequency (see the module
-#: docstring): the rigid-body mode is critically damped, its roots at -W / sqrt(3), at a
-#: cost of at most (SWAY_CENTRING w_tune / w)^2 in the sway response at wave frequency w.
+#: docstring): the rigid-body mode is critically damped, its roots at
+#: -W / sqrt(3 SWAY_INERTIA), at a cost of a stiffness of at most M W^2 at wave frequency.
 SWAY_CENTRING = 0.12
+#: The free sway's inertia at low frequency over the body mass M: M + A(0) (the
+#: added mass of a slow sway) over M, measured by free decay (module docstring).
+SWAY_INERTIA = 2.0
 #: The start centring (module docstring), over the tuning frequency w_tune: the spring
 #: M (START_SPRING w_tune^2), the damper's low-pass START_CUTOFF w_tune and its
 #: high-frequency stiffness M (START_DAMPING w_tune^2), faded out over START_PERIODS
@@ -105,6 +115,9 @@ START_SPRING, START_CUTOFF, START_DAMPING, START_PERIODS = 0.02, 0.25, 0.1, 8.0
 #: the spring M (TIE_SPRING w_tune^2) on the sway less the leader's, the damper's low-pass
 #: TIE_CUTOFF w_tune and its high-frequency stiffness M (TIE_DAMPING w_tune^2).
 TIE_SPRING, TIE_CUTOFF, TIE_DAMPING = 0.08, 0.5, 0.4
+#: Tuning periods before the end of the blend over which the tie fades out (module
+#: docstring).
+TIE_FADE_PERIODS = 3.0
 
 
 def start_weight(faded: float) -> float:
@@ -171,7 +184,7 @@ class DirectCoupling:
         M, w_tune = self.mass[0, 0], spec.omega_e
         centring = M * (SWAY_CENTRING * w_tune) ** 2  # M W^2
         self.restoring[0, 0] += centring / 9
-        self.slow_cutoff = math.sqrt(3.0) * SWAY_CENTRING * w_tune
+        self.slow_cutoff = math.sqrt(3.0 / SWAY_INERTIA) * SWAY_CENTRING * w_tune
         self.slow_damping = 8 / 9 * centring / self.slow_cutoff
         self.start_spring = START_SPRING * M * w_tune ** 2
         self.start_cutoff = START_CUTOFF * w_tune
@@ -225,7 +238,7 @@ class BodyMotion:
 
     def step(self, model: TimeDomainModel, force0: np.ndarray,
              leader: BodyMotion | None = None, gain: float = 1.0,
-             start: float = 0.0, tied: bool = False) -> np.ndarray:
+             start: float = 0.0, tie: float = 0.0) -> np.ndarray:
         """Take the motion at the model's newest level; return the coupled force (N/m).
 
         ``model`` has just stepped with the incident forcing alone and ``force0`` (N/m)
@@ -240,7 +253,7 @@ class BodyMotion:
         F0 + K_x X + K_v X' returned.
         """
         c, s = self.coupling, self._state
-        if leader is None or tied:
+        if leader is None or tie:
             dt = c.dt
             X = s[0] + dt * s[1] + dt * dt / 4 * s[2]
             V = s[1] + dt / 2 * s[2]
@@ -249,13 +262,13 @@ class BodyMotion:
             z_s = p_s * self.start_velocity + q_s * (s[1, 0] + V[0])
             rhs = force0 - c._stiffness @ X + c._damping @ V
             rhs[0] -= c.slow_damping * z
-            if start or tied:
+            if start or tie:
                 k_s, c_s = start * c.start_spring, start * c.start_damping
                 rhs[0] -= k_s * X[0] + c_s * z_s
                 implicit = c._implicit.copy()
                 implicit[0, 0] += k_s * dt * dt / 4 + c_s * q_s * dt / 2
-                if tied:
-                    k_t, c_t = c.tie_spring, c.tie_damping
+                if tie:
+                    k_t, c_t = tie * c.tie_spring, tie * c.tie_damping
                     lead = leader._state[1, 0]
                     z_t = p_t * self.tie_velocity + q_t * (self._relative + V[0] - lead)
                     rhs[0] -= k_t * (X[0] - leader._state[0, 0]) + c_t * z_t
@@ -267,7 +280,7 @@ class BodyMotion:
             s[0] = X + dt * dt / 4 * s[2]
             self.slow_velocity = z + q * dt / 2 * s[2, 0]
             self.start_velocity = z_s + q_s * dt / 2 * s[2, 0]
-            if tied:
+            if tie:
                 self.tie_velocity = z_t + q_t * dt / 2 * s[2, 0]
                 self._relative = s[1, 0] - lead
         else:

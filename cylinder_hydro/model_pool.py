@@ -286,6 +286,11 @@ class ModelPool:
         settle = slot.ramp_s + self._settle * period
         return min(max((slot.age - settle) / (self._blend * period), 0.0), 1.0)
 
+    def time_to_take_over(self, slot) -> float:
+        """Time (s, at least 0) until a pending slot's blend ends and it alone is stepped."""
+        period = 2 * math.pi / slot.key[1]
+        return max(slot.ramp_s + (self._settle + self._blend) * period - slot.age, 0.0)
+
     def switch_note(self, n: int, dt: float) -> str:
         """Describe the switch under way at sample n, time step dt (s), for a warning.
 
@@ -294,10 +299,8 @@ class ModelPool:
         """
         slot = self.pending
         if slot is not None:
-            period = 2 * math.pi / slot.key[1]
-            left = slot.ramp_s + (self._settle + self._blend) * period - slot.age
             return (f"switching: the model for {slot.key[0]:.6g} m/s takes over in "
-                    f"{max(left, 0.0):.3g} s")
+                    f"{self.time_to_take_over(slot):.3g} s")
         key = self._target
         if key is not None and key == self._in_flight:
             left = (self._ready_at[key] - n) * dt

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .body_motion import START_PERIODS, BodyMotion, DirectCoupling, start_weight
+from .body_motion import START_PERIODS, TIE_FADE_PERIODS, BodyMotion, DirectCoupling, start_weight
 from .coefficients import ramp
 from .incident_filter import ElevationWindow, band, design_kernels, factor_kernels, kernel_span
 from .model import ModelSpec, TimeDomainModel
@@ -151,7 +151,8 @@ class ModelSlot:
         self.span, self.band_top = incident.span, incident.band_top
         self.kernels, self._parts = incident.kernels, incident.parts
 
-    def step(self, window: np.ndarray | None, leader: ModelSlot | None = None):
+    def step(self, window: np.ndarray | None, leader: ModelSlot | None = None,
+             tie: float = 0.0):
         """Advance one step; return (F1 (2,) N/m, F2 (2,) N/m or None).
 
         ``window`` holds the elevation (m) ``span`` samples on each side of the sample
@@ -160,7 +161,8 @@ class ModelSlot:
         the restrained body, and for a free body the force of the coupled field
         (exciting plus radiation by the motion). A free body given a ``leader`` slot
         (already stepped to this sample) follows its motion, ramped in with the wave,
-        and past the ramp moves freely, tied to it (:mod:`cylinder_hydro.body_motion`).
+        and past the ramp moves freely, tied to it at weight ``tie`` (0 to 1), on its
+        own once that is 0 (:mod:`cylinder_hydro.body_motion`).
         """
         model = self.model
         self.forcing[:] = 0.0
@@ -187,9 +189,12 @@ class ModelSlot:
             else:
                 self.start_clock, self.start_fade = leader.start_clock, leader.start_fade
             start = start_weight(self.start_clock / self.start_fade)
-            # Past its ramp a following body moves freely, tied to the leader's.
+            # Past its ramp a following body moves freely, tied to the leader's at weight
+            # ``tie``, and once that is faded out, on its own.
+            if gain == 1.0 and not tie:
+                follow = None
             force = self.body.step(model, force, follow, gain, start,
-                                   follow is not None and gain == 1.0)
+                                   tie if gain == 1.0 else 0.0)
             self.X, self.X_dot = self.body.position, self.body.velocity
         second = self.second_order.instantaneous(values[m:], 0.0, self.X, self.X_dot)
         return force, second
@@ -247,8 +252,9 @@ def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
     """Step the pool's active and pending slots by one sample; blend the pending one in.
 
     Each slot reads its own span of the elevation window. A free body that is pending
-    follows the active one's motion, then moves tied to it, until it is blended in; at
-    the end of its blend the pending slot is promoted.
+    follows the active one's motion, then moves tied to it, the tie faded out over the
+    last TIE_FADE_PERIODS periods of its blend; at the end of its blend the pending slot
+    is promoted.
     """
     force, second, key, ready, age, band_top = ZERO, None, _NO_MODEL, False, 0.0, None
     X, X_dot = ZERO, ZERO
@@ -265,9 +271,9 @@ def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
     if pending is not None:
         own = _own_window(window, span, pending)
         # A free body follows (then is tied to) the output's motion until it is blended in.
-        leader = active if active is not None and pool.blend_weight(pending) == 0.0 \
-            else None
-        f_new, s_new = pending.step(own, leader)
+        fade = TIE_FADE_PERIODS * 2 * math.pi / pending.key[1]
+        f_new, s_new = pending.step(own, active,
+                                    float(ramp(pool.time_to_take_over(pending), fade)[0]))
         weight = pool.blend_weight(pending)
         if weight > 0.0:
             force = (1.0 - weight) * force + weight * f_new

@@ -96,20 +96,21 @@ def test_tied_step_satisfies_the_equation_of_motion_and_carries_the_leader_state
         forcing[model.hull_rows] = 1e-3 * np.sin(0.3 * i) * rng.standard_normal(
             len(model.pressure.points))
         leader.step(lead_model, model.pressure.integrate(lead_model.step(forcing)))
-        tied = i >= 5  # followed (prescribed) first, then free and tied
+        # Followed (prescribed) first, then free and tied, then tied at half weight (fading).
+        tie = 0.0 if i < 5 else 1.0 if i < 20 else 0.5
         # The same forcing as the leader's: the tie holds nothing, the motion is the same.
         same.step(same_model, model.pressure.integrate(same_model.step(forcing)), leader,
-                  tied=tied)
+                  tie=tie)
         np.testing.assert_allclose(same._state, leader._state, rtol=1e-9, atol=1e-18)
         # Forcing of its own: the tie's spring and low-passed damper act on the difference.
         force0 = model.pressure.integrate(mine.step(1.3 * forcing))
-        force = body.step(mine, force0, leader, tied=tied)
-        if not tied:
+        force = body.step(mine, force0, leader, tie=tie)
+        if not tie:
             continue
         X, V, acc = body._state
         z_t, lead = body.tie_velocity, leader._state
-        centring = coupling.slow_damping * body.slow_velocity + coupling.tie_spring * (
-            X[0] - lead[0, 0]) + coupling.tie_damping * z_t
+        centring = coupling.slow_damping * body.slow_velocity + tie * (
+            coupling.tie_spring * (X[0] - lead[0, 0]) + coupling.tie_damping * z_t)
         residual = coupling.mass @ acc + coupling.restoring @ X + [centring, 0.0] - force
         assert np.all(np.abs(residual) <= 1e-9 * np.abs(force).max())
         relative = V[0] - lead[1, 0]

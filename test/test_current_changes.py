@@ -17,7 +17,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from test_irregular import _without_low_frequencies
 
 from cylinder_hydro.coefficients import Case, RunSettings, harmonic_fit, solve_case
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
@@ -321,9 +320,6 @@ def _irregular_sequence(kind, body, steps, max_builds):
         a = np.array([mine[n][part] for n in common])
         b = np.array([ref[n][part] for n in common])
         e = a - b
-        if body == 'free':  # the free sway's slow mode is no wave response: left out
-            e[:, 0] = _without_low_frequencies(e[:, [0]], 0.05 * np.array(common),
-                                               0.3 * 2 * math.pi / TP)[:, 0]
         nrms.append(np.sqrt(np.mean(e ** 2, axis=0)) / np.std(b, axis=0))
         assert np.all(nrms[-1] < 0.02), (part, nrms[-1])
     return last, own, excess, nrms
@@ -338,11 +334,11 @@ def test_irregular_sea_fixed_body_current_step():
 @pytest.mark.slow
 def test_irregular_sea_free_body_current_step():
     # The force and the motion against the run at the final current through the same
-    # record, the sway of both without its content below 0.3 of the peak: the free
-    # sway's slow mode (no restoring but the centrings) wanders by up to 1 mm from the
-    # constant-current run's after the switches (docs/irregular.md). Measured: 10 builds
-    # (7 of the sea's retuning), force 0.50 % / 0.38 %, motion 0.43 % / 0.49 % (sway /
-    # heave); scored whole, the sway's force 0.51 % and motion 2.8 %.
+    # record, scored whole: the free sway's slow mode (no restoring but the centrings) is
+    # held across the hand-overs by the tie to the model it takes over from
+    # (cylinder_hydro.body_motion). Measured: 10 builds (7 of the sea's retuning), force
+    # 0.51 % / 0.38 %, motion 1.36 % / 0.49 % (sway / heave); the sway's motion without
+    # its content below 0.3 of the peak 0.44 %.
     _irregular_sequence('step', 'free', 2400, 6)
 
 

@@ -89,11 +89,12 @@ def test_builds_wait_while_a_pending_slot_warms_up_and_start_with_its_blend():
     assert pool.builds == 2
     pending.age = pending.ramp_s + 3.0 * math.pi + 0.5  # settled: its blend has started
     assert 0.0 < pool.blend_weight(pending) < 1.0
+    assert pool.time_to_take_over(pending) == pytest.approx(math.pi - 0.5, rel=1e-12)
     pool.update((0.2, W), 7, [])
     pool._models[(0.2, W)].result()
     assert pool.builds == 3 and built[-1] == (0.2, W)
     pending.age += math.pi
-    assert pool.blend_weight(pending) == 1.0
+    assert pool.blend_weight(pending) == 1.0 and pool.time_to_take_over(pending) == 0.0
     pool.promote()
     assert pool.active is pending and pool.pending is None
     pool.close()
