@@ -209,22 +209,29 @@ def kernel_span(w_tune: float, current: float, radius: float, g: float, dt: floa
 
 #: Elevation history the predictor is fitted on, at most (s).
 PREDICTOR_WINDOW = 40.0
-#: Past taps of the predictor, one sample apart (6 s of history at 0.05 s): every
-#: estimate it makes is a filter of them, whose response above the kernels' band is
-#: penalised, so the taps must resolve the whole frequency range up to Nyquist.
+#: Past taps of the predictor, one sample apart (6 s of history at 0.05 s), at least:
+#: every estimate it makes is a filter of them, whose response above the kernels' band
+#: is penalised, so the taps must resolve the whole frequency range up to Nyquist.
 _PREDICTOR_TAPS = 120
 _PREDICTOR_MIN_TAPS = 10
+#: The predictor's memory (its taps' span, s) times the copies' shift (rad/s), at least
+#: (rad): a memory shorter than this cannot tell the copies from the record, and the
+#: forecast of the record's own tones is biased (a regular wave 4.3 s ahead: 15 % off
+#: for a memory of 0.8 of its period with +-7 % copies, 0.1 % for 2, docs/irregular.md):
+#: 2 peak periods at +-7 %.
+_PREDICTOR_RESOLUTION = 2.0 * 2.0 * math.pi * 0.07
 #: Weight of the response above twice the band in the fit, relative to the mean diagonal
 #: of its normal equations: as if the record held white noise of that power fraction
 #: there, so that an estimate of the band-limited elevation passes little of it.
 _PREDICTOR_STOP_WEIGHT = 1e-2
 #: The ridges generalised cross-validation chooses from, relative to the mean diagonal of
-#: the normal equations: half decades from 1e-4, a measurement noise of 1 % of the
+#: the normal equations: half decades from 10^-4.5, a measurement noise of 0.56 % of the
 #: record's rms, which a noise-free record would not ask for but which bounds the
 #: forecast of waves the record does not hold (docs/irregular.md), to 0.1.
-_PREDICTOR_RIDGES = tuple(10.0 ** (k / 2) for k in range(-8, -1))
-#: Frequency shift of the predictor's fit copies over the peak frequency (fit_predictor).
-PREDICTOR_SPREAD = 0.035
+_PREDICTOR_RIDGES = tuple(10.0 ** (k / 2) for k in range(-9, -1))
+#: Frequency shift of the predictor's fit copies over the peak frequency (fit_predictor):
+#: a frequency shift of up to about this is forecast as the record's own.
+PREDICTOR_SPREAD = 0.07
 
 
 @dataclass(frozen=True)
@@ -271,14 +278,28 @@ def _band_limit(dt: float, w_top: float) -> tuple[np.ndarray, float]:
     return b, stop
 
 
-def _taps(n_samples: int, horizon: int, half: int) -> int:
-    """Most taps, up to :data:`_PREDICTOR_TAPS`, whose fit on n_samples has rows for them.
+def predictor_taps(dt: float, spread: float) -> int:
+    """Return the taps of a full predictor for copies shifted by +-``spread`` (rad/s).
+
+    :data:`_PREDICTOR_TAPS`, or more where it spans less than
+    :data:`_PREDICTOR_RESOLUTION` / ``spread`` seconds (a fine sampling, a long peak
+    period), so that the copies are told apart; at most a quarter of
+    :data:`PREDICTOR_WINDOW`.  ``dt`` is the sample interval (s).
+    """
+    if spread <= 0.0:
+        return _PREDICTOR_TAPS
+    memory = min(_PREDICTOR_RESOLUTION / spread, PREDICTOR_WINDOW / 4.0)
+    return max(_PREDICTOR_TAPS, math.ceil(memory / dt - 1e-9))
+
+
+def _taps(n_samples: int, horizon: int, half: int, most: int) -> int:
+    """Most taps, up to ``most``, whose fit on n_samples has rows for them.
 
     Rows are the samples with their taps and, for every offset the predictor estimates
     (as many back as taps, ``horizon`` ahead), the ``half`` samples either side that
     band-limit it; with the two shifted copies, three per row, they must number the taps.
     """
-    return min(_PREDICTOR_TAPS, int((n_samples - horizon - 2 * half + 1) // (4.0 / 3.0)))
+    return min(most, int((n_samples - horizon - 2 * half + 1) // (4.0 / 3.0)))
 
 
 def minimum_fit_samples(horizon: int, dt: float, w_top: float) -> int:
@@ -290,7 +311,7 @@ def minimum_fit_samples(horizon: int, dt: float, w_top: float) -> int:
     """
     half = _band_edges(dt, w_top)[2]
     n = horizon + 2 * half + _PREDICTOR_MIN_TAPS
-    while _taps(n, horizon, half) < _PREDICTOR_MIN_TAPS:
+    while _taps(n, horizon, half, _PREDICTOR_MIN_TAPS) < _PREDICTOR_MIN_TAPS:
         n += 1
     return n
 
@@ -329,7 +350,8 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
     does not hold (a least-squares predictor fitted on a few tones is exact for them and
     unbounded for others).  The record is fitted together with its copies shifted in
     frequency by +-``spread`` (x cos(spread t) and x sin(spread t), times sqrt 2), so
-    that the forecast holds for frequencies within the spread of those in the record.
+    that the forecast holds for frequencies within the spread of those in the record;
+    the taps span enough time to tell the copies apart (:func:`predictor_taps`).
 
     Parameters
     ----------
@@ -347,7 +369,7 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
     Returns
     -------
     Predictor
-        ``taps`` rows back (:data:`_PREDICTOR_TAPS`, or fewer for a short record, at
+        ``taps`` rows back (:func:`predictor_taps`, or fewer for a short record, at
         least :data:`_PREDICTOR_MIN_TAPS`) and ``horizon`` ahead.
     """
     samples = np.asarray(samples, float)
@@ -357,7 +379,7 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
     if n < minimum_fit_samples(horizon, dt, w_top):
         raise ValueError(f"{n} samples are too few for a predictor of {horizon} steps "
                          f"ahead (at least {minimum_fit_samples(horizon, dt, w_top)})")
-    p = _taps(n, horizon, half)
+    p = _taps(n, horizon, half, predictor_taps(dt, spread))
     offsets = np.arange(1 - p, horizon + 1)
     rows = np.arange(p - 1 + half, n - horizon - half)
     gram, rhs = np.zeros((p, p)), np.zeros((p, len(offsets)))

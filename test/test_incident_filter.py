@@ -18,6 +18,7 @@ from cylinder_hydro.incident_filter import (
     factor_kernels,
     fit_predictor,
     kernel_span,
+    predictor_taps,
     response,
     transfer,
 )
@@ -90,19 +91,38 @@ def test_predictor_is_exact_for_a_regular_wave():
     w_top = band(W_TUNE, 0.0, G)[1]
     P = fit_predictor(eta[:-horizon], horizon, DT, 0.1, w_top)
     assert P.horizon == horizon and P.back == P.matrix.shape[1]
-    # The last samples and 3 s ahead within 1 % of the amplitude (0.6 % measured: the
-    # ridge's floor, a noise of 1 % of the record's rms, costs that much).
+    # The last samples and 3 s ahead within 1 % of the amplitude (0.05 % measured: the
+    # ridge's floor, a noise of 0.56 % of the record's rms, costs that much).
     np.testing.assert_allclose(_estimates(P, eta[:-horizon]), eta[-horizon - P.back:],
                                atol=0.01 * 0.1)
     with pytest.raises(ValueError, match="too few"):
         fit_predictor(eta[:50], horizon, DT, 0.1, w_top)
 
 
+def test_predictor_memory_tells_its_copies_apart_at_fine_sampling():
+    # A regular wave sampled at T / 150 (the drift runs' step): 120 taps would span 0.8 of
+    # its period, too short to tell the +-7 % copies from the record, and its forecast
+    # 4.3 s ahead would be 15 % off. The taps span 2 periods instead, and the last
+    # samples and the whole horizon are within 0.5 % of the amplitude (0.1 % measured).
+    w = 3.13
+    dt = 2 * np.pi / w / 150
+    horizon = kernel_span(w, 0.0, 1.0, G, dt)
+    t = dt * np.arange(round(PREDICTOR_WINDOW / dt) + horizon)
+    eta = 0.1 * np.cos(w * t + 0.3)
+    spread = PREDICTOR_SPREAD * w
+    P = fit_predictor(eta[:-horizon], horizon, dt, spread, band(w, 0.0, G)[1])
+    assert P.back == predictor_taps(dt, spread) and P.back * dt * w >= 2 * 2 * np.pi - 1e-9
+    np.testing.assert_allclose(_estimates(P, eta[:-horizon]), eta[-horizon - P.back:],
+                               atol=0.005 * 0.1)
+    # At 20 Hz and a 2.24 s peak 120 taps already span 2.7 periods: none are added.
+    assert predictor_taps(DT, PREDICTOR_SPREAD * 2 * np.pi / 2.24) == 120
+
+
 def test_forecast_of_a_shifted_sea_is_bounded():
     # Fitted on an 8-tone sea, applied to the same sea with every frequency shifted by
     # 7 % (a current step of 0.25 m/s shifts them by 4-7 %): the forecast at every offset
-    # up to the horizon has at most 1.5 times the record's rms (1.04 and 1.42 measured),
-    # and up to 1 s ahead it is within 15 % of the record's rms (5 % and 11 %).
+    # up to the horizon has at most 1.5 times the record's rms (1.03 and 1.03 measured),
+    # and up to 1 s ahead it is within 15 % of the record's rms (1.8 % and 4.4 %).
     wp = 2 * np.pi / 2.5
     comps = ws.jonswap(0.2, 2.5, 3.3, 8, 0.8 * wp, 1.5 * wp, seed=0)
     t = DT * np.arange(1600)
@@ -124,8 +144,8 @@ def test_band_limited_estimates_pass_little_above_the_band():
     # A noisy irregular record: the predictor's estimates are filters of the stream.
     # Above twice the kernels' band, where the record holds only its measurement noise,
     # the estimates of the last samples, where data and forecast join, pass at most half
-    # of it (0.36 measured), where the data itself would pass it all; the forecasts,
-    # which the kernels weigh less the further ahead, up to 2.2 times (at most 2.5).
+    # of it (0.38 measured), where the data itself would pass it all; the forecasts,
+    # which the kernels weigh less the further ahead, up to 2.44 times (at most 2.5).
     wp = 2 * np.pi / 2.24
     comps = ws.jonswap(0.1, 2.24, 3.3, 200, 0.45 * wp, 1.75 * wp, seed=1)
     eta = ws.elevation(comps, DT * np.arange(800))
