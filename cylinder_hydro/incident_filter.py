@@ -216,7 +216,7 @@ _PREDICTOR_TAPS = 120
 _PREDICTOR_MIN_TAPS = 10
 #: The predictor's memory (its taps' span, s) times the copies' shift (rad/s), at least
 #: (rad): a memory shorter than this cannot tell the copies from the record, and the
-#: forecast of the record's own tones is biased (a regular wave 4.3 s ahead: 15 % off
+#: forecast of the record's own tones is biased (a regular wave 4.1 s ahead: 15 % off
 #: for a memory of 0.8 of its period with +-7 % copies, 0.1 % for 2, docs/irregular.md):
 #: 2 peak periods at +-7 %.
 _PREDICTOR_RESOLUTION = 2.0 * 2.0 * math.pi * 0.07

@@ -102,7 +102,7 @@ def test_predictor_is_exact_for_a_regular_wave():
 def test_predictor_memory_tells_its_copies_apart_at_fine_sampling():
     # A regular wave sampled at T / 150 (the drift runs' step): 120 taps would span 0.8 of
     # its period, too short to tell the +-7 % copies from the record, and its forecast
-    # 4.3 s ahead would be 15 % off. The taps span 2 periods instead, and the last
+    # 4.1 s ahead would be 15 % off. The taps span 2 periods instead, and the last
     # samples and the whole horizon are within 0.5 % of the amplitude (0.1 % measured).
     w = 3.13
     dt = 2 * np.pi / w / 150
