@@ -109,8 +109,7 @@ def node_drift(U: float, body: str, comps, latency: float) -> np.ndarray:
 #: A latency beyond the kernels' future span in this current (9.2 s): nothing forecast.
 NO_FORECAST = 10.0
 #: Measured node / expected Fx where it misses the 5 % (docs/irregular.md).
-MISSES = {(0.1, "fixed", 0.0): "0.946: the forecast; 0.990 at a latency of 10 s",
-          (0.1, "free", 0.0): "0.925: the forecast; 0.990 at a latency of 10 s"}
+MISSES = {(0.1, "free", 0.0): "0.925: the forecast; 0.990 at a latency of 10 s"}
 
 
 @pytest.mark.slow
