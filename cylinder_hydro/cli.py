@@ -262,7 +262,7 @@ def _drift(args) -> int:
     free = args.body == "free"
     grid = replace(DRIFT_GRID, fs_refinement=args.fs_refinement).scaled(args.panel_scale)
     run = replace(DRIFT_RUN, steps_per_period=args.steps_per_period or DRIFT_RUN.steps_per_period)
-    cases = [drift_case(w, fn, args.periods, grid=grid, run=run, **_physics(args, d))
+    cases = [drift_case(w, fn, args.periods, free, grid=grid, run=run, **_physics(args, d))
              for d in args.draft_ratio for fn in args.fn for w in args.omega]
     for c in cases:
         c.model_spec()  # validates the rest before any work starts, as _cases

@@ -73,6 +73,13 @@ DRIFT_ZONE = 2.5
 #: (tau = 0.215) it grows 29.7 times a period at k_s h = 1.49 (300 panels, 150 or 300
 #: steps a period alike), 2.2 times at 1.86, and decays at 2.24 (docs/drift.md, section 4).
 SHORT_WAVE_PANEL = 2.1
+#: Periods of encounter the free body's motion takes after the ramp to build up, and the
+#: waves it radiates with it: near heave resonance, at w0 sqrt(R/g) = 0.8 (U = 0), the
+#: heave amplitude is 0.81 of its steady value at the end of the ramp, 0.99 two periods
+#: later and within 0.05 % three periods later; with 12 periods the fit windows still see
+#: the wave front of the build-up (|R|^2 + |T|^2 = 1.037, far field 4.8 % above the
+#: reference), with 15 they do not (docs/drift.md, section 4).
+FREE_BUILD_UP = 3
 
 
 def short_wavenumber(omega_e: float, current: float, g: float) -> float:
@@ -106,32 +113,35 @@ def short_wave_grid(case: Case) -> GridSpec:
     return replace(grid, n_fs_upstream=min(grid.n_fs_upstream, most))
 
 
-def drift_case(omega: float, fn: float, periods: int | None = None, **kw) -> Case:
+def drift_case(omega: float, fn: float, periods: int | None = None, free: bool = False,
+               **kw) -> Case:
     """Case from w0 sqrt(R/g) and Fn with the drift settings.
 
     :data:`DRIFT_GRID`, :data:`DRIFT_ZONE` and :data:`DRIFT_RUN` unless given as
     ``grid``, ``damping_zone`` and ``run`` (further keywords go to
     :meth:`Case.nondimensional`), the far free-surface panels capped by
     :func:`short_wave_grid`; the run lasts ``periods``, by default
-    :func:`drift_periods` of the case.
+    :func:`drift_periods` of the case, for a free body if ``free``.
     """
     kw.setdefault("grid", DRIFT_GRID)
     kw.setdefault("damping_zone", DRIFT_ZONE)
     case = Case.nondimensional(omega, fn, run=kw.pop("run", DRIFT_RUN), **kw)
     case = replace(case, grid=short_wave_grid(case))
-    return replace(case, run=replace(case.run, periods=periods or drift_periods(case)))
+    return replace(case, run=replace(case.run, periods=periods or drift_periods(case, free)))
 
 
-def drift_periods(case: Case) -> int:
+def drift_periods(case: Case, free: bool = False) -> int:
     """Run length (periods of encounter) that lets the whole undamped free surface settle.
 
-    :func:`~cylinder_hydro.coefficients.settling_periods` in whole periods, then the fit
-    window: 12 periods at U = 0, 15 at tau = 0.196 (Fn = 0.14, w0 sqrt(R/g) = 1.2),
-    unbounded as tau -> 1/4.  The wave fronts the ramp sends out carry the mean
-    second-order potential's sinks; the fit waits until they are in the zones.
+    :func:`~cylinder_hydro.coefficients.settling_periods` in whole periods, then
+    :data:`FREE_BUILD_UP` for a free body, then the fit window: 12 periods at U = 0
+    restrained (15 free), 15 at tau = 0.196 (Fn = 0.14, w0 sqrt(R/g) = 1.2), unbounded
+    as tau -> 1/4.  The wave fronts the ramp sends out carry the mean second-order
+    potential's sinks; the fit waits until they are in the zones.
     """
     # Rounded first so that U = 0's exact 2 periods per wavelength are not one more.
-    return math.ceil(round(settling_periods(case), 6)) + case.run.fit_periods
+    build_up = FREE_BUILD_UP if free else 0
+    return math.ceil(round(settling_periods(case), 6)) + build_up + case.run.fit_periods
 
 
 # -- far field ----------------------------------------------------------------------------

@@ -32,7 +32,7 @@ HALF_RHO_G = 0.5 * RHO * G  # drift per a^2 of a totally reflecting body (N/m pe
 
 @cache
 def _drift(omega, fn, free):
-    return drift_run(drift_case(omega, fn), free=free)
+    return drift_run(drift_case(omega, fn, free=free), free=free)
 
 
 def _reference(omega, free):
