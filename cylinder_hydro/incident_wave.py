@@ -1,6 +1,6 @@
 """The incident wave of the per-sample path: its identification and the forecast elevation.
 
-Two owners, each with its worker thread:
+Two owners, each with its worker thread (a :class:`DelayedJob`):
 
 - :class:`WaveIdentifier` identifies the wave from the elevation stream: a regular wave
   (amplitude, encounter frequency, phase) by
@@ -39,6 +39,59 @@ _COMPONENT_FLOOR = 0.01  # tones below this share of the largest are fitting noi
 _POOR_FIT = 0.3  # rms residual / amplitude above which the regular fit is reported poor
 
 
+class DelayedJob:
+    """One worker job at a time, used from a fixed number of samples after it is asked for.
+
+    Parameters
+    ----------
+    name : str
+        Prefix of the worker thread's name.
+    delay_steps : int
+        Samples a job waits before use.
+    """
+
+    def __init__(self, name: str, delay_steps: int):
+        self._worker = ThreadPoolExecutor(1, thread_name_prefix=name)
+        self._delay_steps = delay_steps
+        self._job: Future | None = None
+        self._ready_at = 0
+
+    @property
+    def running(self) -> bool:
+        """Whether a job is asked for and not yet taken."""
+        return self._job is not None
+
+    def submit(self, n: int, fn, *args) -> None:
+        """Ask at sample n for ``fn(*args)`` in the worker, to be taken at n + delay_steps."""
+        self._job = self._worker.submit(fn, *args)
+        self._ready_at = n + self._delay_steps
+
+    def due(self, n: int) -> Future | None:
+        """Return the job to be taken at sample n, if any."""
+        job = self._job
+        return job if job is not None and n >= self._ready_at else None
+
+    def take(self, n: int, what: str, warnings: list[str]):
+        """Return the result due at sample n (waited for if not done), else None.
+
+        A job that fails with a ValueError gives None and the warning
+        ``"<what> failed: <error>"``.
+        """
+        job = self.due(n)
+        if job is None:
+            return None
+        self._job = None
+        try:
+            return job.result()
+        except ValueError as error:
+            warnings.append(f"{what} failed: {error}")
+            return None
+
+    def close(self) -> None:
+        """Stop the worker thread; a pending job is dropped."""
+        self._worker.shutdown(wait=False, cancel_futures=True)
+
+
 class WaveIdentifier:
     """The tones of the incident wave, identified from the elevation stream.
 
@@ -55,10 +108,7 @@ class WaveIdentifier:
         self.config = config
         dt = config.time_step
         w = config.wave_frequency
-        self._delay_steps = delay_steps
-        self._fitter = ThreadPoolExecutor(1, thread_name_prefix="wave-load-fit")
-        self._fit_job: Future | None = None  # the spectral decomposition in its worker
-        self._fit_ready_at = 0
+        self._decomposition = DelayedJob("wave-load-fit", delay_steps)
         if config.max_components == 1:
             self._regular = RegularWaveEstimator(
                 dt, config.identification_window, frequency=w if w > 0 else None,
@@ -91,22 +141,17 @@ class WaveIdentifier:
         samples.append(eta)
         received = n + 1  # samples received, this one included
         if len(samples) == samples.maxlen and (received - samples.maxlen) % self._fit_every == 0:
-            if self._fit_job is None:
+            if not self._decomposition.running:
                 t_first = (received - samples.maxlen) * self.config.time_step
-                self._fit_job = self._fitter.submit(
-                    decompose_window, np.array(samples), self.config.time_step, t_first,
+                self._decomposition.submit(
+                    n, decompose_window, np.array(samples), self.config.time_step, t_first,
                     self.config.max_components,
                 )
-                self._fit_ready_at = n + self._delay_steps
             else:
                 warnings.append("spectral decomposition still running: update skipped")
-        job = self.due(n)
-        if job is not None:
-            self._fit_job = None  # job.result() waits for it if it is not done
-            try:
-                self._spectral = job.result()
-            except ValueError as error:
-                warnings.append(f"spectral decomposition failed: {error}")
+        taken = self._decomposition.take(n, "spectral decomposition", warnings)
+        if taken is not None:  # a failed decomposition leaves the last fit in use
+            self._spectral = taken
         fit = self._spectral
         if fit is None:
             return ()
@@ -131,12 +176,11 @@ class WaveIdentifier:
 
     def due(self, n: int) -> Future | None:
         """Return the decomposition to be taken at sample n, if any."""
-        job = self._fit_job
-        return job if job is not None and n >= self._fit_ready_at else None
+        return self._decomposition.due(n)
 
     def close(self) -> None:
         """Stop the worker thread; a pending decomposition is dropped."""
-        self._fitter.shutdown(wait=False, cancel_futures=True)
+        self._decomposition.close()
 
 
 class ElevationForecast:
@@ -166,7 +210,6 @@ class ElevationForecast:
     def __init__(self, config, delay_steps: int, w_longest: float):
         self.config = config
         dt = config.time_step
-        self._delay_steps = delay_steps
         self._w_longest = w_longest
         self.latency_steps = round(config.latency / dt)
         self._predict_every = max(1, round(config.identification_interval / dt))
@@ -175,9 +218,7 @@ class ElevationForecast:
         self.window = ElevationWindow(
             self.latency_steps, self._predict_history + self.latency_steps + 2 * longest,
             self._predict_every)
-        self._predictor = ThreadPoolExecutor(1, thread_name_prefix="wave-load-predictor")
-        self._predictor_job: Future | None = None
-        self._predictor_ready_at = 0
+        self._fit = DelayedJob("wave-load-predictor", delay_steps)
 
     def update(self, n: int, w_peak: float | None, current: float,
                kernels: list[tuple[int, np.ndarray]], warnings: list[str]) -> None:
@@ -200,33 +241,27 @@ class ElevationForecast:
         w_top = band(w, current, cfg.gravity)[1]  # the kernels' taper end
         if horizon > 0 and (first or received % self._predict_every == 0) \
                 and received >= minimum_fit_samples(horizon, cfg.time_step, w_top):
-            if self._predictor_job is None:
-                self._predictor_job = self._predictor.submit(
-                    _fit_and_fuse, self.window.history(self._predict_history), horizon,
+            if not self._fit.running:
+                self._fit.submit(
+                    n, _fit_and_fuse, self.window.history(self._predict_history), horizon,
                     cfg.time_step, PREDICTOR_SPREAD * w, w_top, self.latency_steps, kernels)
-                self._predictor_ready_at = n + self._delay_steps
             elif not first:
                 warnings.append("elevation predictor fit still running: update skipped")
         self._take(n, warnings)
 
     def _take(self, n: int, warnings: list[str]) -> None:
         """Hand a predictor fit due at sample n to the elevation window."""
-        job = self.due(n)
-        if job is not None:
-            self._predictor_job = None  # job.result() waits for it if it is not done
-            try:
-                self.window.set_predictor(*job.result())
-            except ValueError as error:
-                warnings.append(f"elevation predictor fit failed: {error}")
+        fit = self._fit.take(n, "elevation predictor fit", warnings)
+        if fit is not None:
+            self.window.set_predictor(*fit)
 
     def due(self, n: int) -> Future | None:
         """Return the predictor fit to be taken at sample n, if any."""
-        job = self._predictor_job
-        return job if job is not None and n >= self._predictor_ready_at else None
+        return self._fit.due(n)
 
     def close(self) -> None:
         """Stop the worker thread; a pending fit is dropped."""
-        self._predictor.shutdown(wait=False, cancel_futures=True)
+        self._fit.close()
 
 
 def _fit_and_fuse(samples: np.ndarray, horizon: int, dt: float, spread: float, w_top: float,
