@@ -181,17 +181,10 @@ PATHS_SWEEP = [(fn, w, False) for fn in (-0.035, 0.0, 0.035, 0.07, 0.105, 0.14)
                if _below_quarter(fn, w) and (fn, w) != (0.14, 1.4)] + [
     (-0.035, 0.8, True), (-0.035, 1.0, True), (-0.035, 1.2, True), (0.07, 0.8, True),
     (0.07, 1.0, True), (0.105, 1.2, True), (0.14, 1.0, True)]
-#: Where the paths differ by more than 1 % (docs/drift.md, section 5a).
-PATHS_DIFFER = {(-0.035, 0.8, True): "far field 9.5 % above: the nearly transparent body's "
-                                     "far field is a small difference of fluxes, and the "
-                                     "run's |T| is 0.63 % below the harmonic one"}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("fn", "omega", "free"), [
-    pytest.param(*p, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
-                                             reason=PATHS_DIFFER[p]))
-    if p in PATHS_DIFFER else pytest.param(*p) for p in PATHS_SWEEP])
+@pytest.mark.parametrize(("fn", "omega", "free"), PATHS_SWEEP)
 def test_harmonic_drift_equals_the_time_domain_drift_sweep(fn, omega, free):
     assert np.all(np.abs(_paths_differ(omega, fn, free)) < 0.01)
 
