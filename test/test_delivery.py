@@ -31,6 +31,7 @@ from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
 from cylinder_hydro.recording import open_bag  # noqa: E402
 from cylinder_hydro.recording.check import check_recording, format_report  # noqa: E402
+from cylinder_hydro.recording.reader import BagError  # noqa: E402
 from cylinder_hydro.recording.recover import recover_bag  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -187,13 +188,32 @@ def test_samples_lost_by_a_keep_last_publisher_are_counted(runs):
           f'{lost} lost at {len(recorded["lost"])} gaps, all counted')
 
 
+def _wait_for_a_recorded_wrench(record: Path, timeout: float = 60.0) -> None:
+    """Wait until the recording, read as it grows, holds a first-order wrench."""
+    topic = f'{NAMESPACE}/wave_force/first_order'
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if record.exists():
+            try:
+                with open_bag(record) as bag:
+                    if any(True for _ in bag.messages([topic])):
+                        return
+            except BagError:  # not even the header flushed yet
+                pass
+        time.sleep(0.1)
+    raise AssertionError(f'{record}: no wrench recorded within {timeout:g} s')
+
+
 def _stream_and_stop(run: _Run, rng: random.Random, sig: int) -> tuple[dict, float]:
     """Stream at RATE_HZ, send the node ``sig`` at a random moment; return what was heard."""
     run.start_client('--samples', '1000000', '--mode', 'rate', '--rate', str(RATE_HZ),
                      '--linger', '1')
-    # The estimate is ready (wrenches published) after about 2 s of this stream: the
-    # 6 s identification window and the 2-period ramp at 20 samples a second of sample time.
-    time.sleep(rng.uniform(3.0, 5.0))
+    # Stopped at a random moment once wrenches are published (after the 6 s identification
+    # window and the 2-period ramp of sample time, about 2 s of this stream), counted from
+    # the first recorded wrench: on a loaded machine the node's start alone can take
+    # longer than the warm-up.
+    _wait_for_a_recorded_wrench(run.record)
+    time.sleep(rng.uniform(0.5, 2.5))
     stopped_at = time.monotonic()
     run.node.send_signal(sig)
     status = run.node.wait(timeout=30)
