@@ -342,9 +342,46 @@ def test_irregular_sea_free_body_current_step():
     _irregular_sequence('step', 'free', 2400, 6)
 
 
+# The free body through the ramp: its force within 2 %, its sway motion 7.1 % (heave
+# 0.16 %) against the run at the final current over the last 20 s: the ramp's 14 builds
+# are as many hand-overs, each a kick to the free sway's slow mode (docs/irregular.md).
+# Measured builds beyond the sea's own 7: noise 0.05 / 0.1 1 / 4, alternation every
+# sample 3; free-body motion 0.15 / 1.28 / 0.32 % in sway.
+_RAMP_FREE_SWAY = pytest.mark.xfail(
+    strict=True, raises=AssertionError,
+    reason="free sway 7.1 % after a ramp's 14 hand-overs in an irregular sea (limit 2 %)")
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize('kind, steps, max_builds', [
-    ('ramp', 3200, 14), ('noise 0.05', 2400, 4), ('noise 0.1', 2400, 5),
-    ('alternate every sample', 2400, 4)])
-def test_irregular_sea_fixed_body_follows_the_filtered_current(kind, steps, max_builds):
-    _irregular_sequence(kind, 'fixed', steps, max_builds)
+@pytest.mark.parametrize('body, kind, steps, max_builds', [
+    (body, *s) if (body, s[0]) != ('free', 'ramp')
+    else pytest.param(body, *s, marks=_RAMP_FREE_SWAY)
+    for body in ('fixed', 'free')
+    for s in (('ramp', 3200, 14), ('noise 0.05', 2400, 4), ('noise 0.1', 2400, 5),
+              ('alternate every sample', 2400, 4))])
+def test_irregular_sea_follows_the_filtered_current(body, kind, steps, max_builds):
+    _irregular_sequence(kind, body, steps, max_builds)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('body', ['fixed', 'free'])
+def test_irregular_sea_in_a_current_alternating_every_second(body):
+    # The filtered current never settles (a ripple of +-0.06 m/s about 0.25 m/s): every
+    # sample is answered, the force and motion stay finite and continuous, and the models
+    # are reused: 120 s of alternation, 24 builds (7 the sea's own retuning at the mean
+    # current) and 146 cache hits measured for the fixed body; each retuning of the sea
+    # meets the ripple's few model currents anew.
+    config = EstimatorConfig(time_step=0.05, max_components=4, latency=LATENCY, body=body)
+    steps = 2400
+    eta = _sea_record(steps)
+    outputs = _run_samples(config, eta, _sea_current('alternate every second'))
+    assert len(outputs) == steps
+    assert all(np.all(np.isfinite(o.first_order)) for o in outputs)
+    if body == 'free':
+        assert all(np.all(np.isfinite(o.motion.position)) for o in outputs if o.motion)
+    excess = _largest_excess_step(outputs)
+    assert np.all(excess < 0.05), excess
+    last = outputs[-1].diagnostics
+    own = _run_samples(config, eta, lambda n: 0.25)[-1].diagnostics.builds
+    assert last.builds <= own + 24, (last.builds, own, last.cache_hits)
+    assert last.cache_hits > 4 * last.builds
