@@ -337,7 +337,7 @@ def test_irregular_sea_free_body_current_step():
     # record, scored whole: the free sway's slow mode (no restoring but the centrings) is
     # held across the hand-overs by the tie to the model it takes over from
     # (cylinder_hydro.body_motion). Measured: 10 builds (7 of the sea's retuning), force
-    # 0.51 % / 0.38 %, motion 1.36 % / 0.49 % (sway / heave); the sway's motion without
+    # 0.50 % / 0.38 %, motion 1.53 % / 0.49 % (sway / heave); the sway's motion without
     # its content below 0.3 of the peak 0.44 %.
     _irregular_sequence('step', 'free', 2400, 6)
 

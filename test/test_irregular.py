@@ -223,7 +223,7 @@ def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
     # and a slow force of the forecast at latency 0, make it wander at frequencies far
     # below the sea's (docs/irregular.md), a mode no RAO holds. Its content below 0.3 of
     # the peak (the sea lies in 0.45-1.75) is left out of the sway score; heave, with its
-    # restoring, is scored whole. Measured, sway / heave: 9.8 % / 8.1 % at latency 0,
+    # restoring, is scored whole. Measured, sway / heave: 7.8 % / 6.8 % at latency 0,
     # 0.99 % / 1.9 % at 2.24 s; the sway scored whole 13.2 % and 1.27 % (max/rms 4.9:
     # at the scored window's start, where the start centring's fade still acts).
     tp = 2.24
