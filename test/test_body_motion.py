@@ -46,20 +46,25 @@ def test_correction_is_the_step_with_the_body_condition():
         np.testing.assert_allclose(force_a + coupling.force @ y, force_b, rtol=1e-9)
 
 
+def _hull_forcing(model, rng, i: int) -> np.ndarray:
+    """Return step i's forcing of a random test run: random pressures on the hull rows only."""
+    forcing = np.zeros(model.grid.size)
+    forcing[model.hull_rows] = 1e-3 * np.sin(0.3 * i) * rng.standard_normal(
+        len(model.pressure.points))
+    return forcing
+
+
 @pytest.mark.parametrize("start", [0.0, 0.6])
 def test_free_step_satisfies_the_equation_of_motion(start):
     model = TimeDomainModel(Case.nondimensional(1.0, 0.0).model_spec())
     coupling = DirectCoupling(model)
     mine = _copy(model)
     body = BodyMotion(coupling)
-    forcing = np.zeros(model.grid.size)
     rng = np.random.default_rng(5)
     dt = model.spec.dt
     last = None
     for i in range(20):
-        forcing[:] = 0.0
-        forcing[model.hull_rows] = 1e-3 * np.sin(0.3 * i) * rng.standard_normal(
-            len(model.pressure.points))
+        forcing = _hull_forcing(model, rng, i)
         force0 = model.pressure.integrate(mine.step(forcing))
         force = body.step(mine, force0, start=start)
         X, V, acc = body._state
@@ -87,14 +92,11 @@ def test_tied_step_satisfies_the_equation_of_motion_and_carries_the_leader_state
     coupling = DirectCoupling(model)
     lead_model, same_model, mine = _copy(model), _copy(model), _copy(model)
     leader, same, body = BodyMotion(coupling), BodyMotion(coupling), BodyMotion(coupling)
-    forcing = np.zeros(model.grid.size)
     rng = np.random.default_rng(7)
     dt = model.spec.dt
     last = None
     for i in range(30):
-        forcing[:] = 0.0
-        forcing[model.hull_rows] = 1e-3 * np.sin(0.3 * i) * rng.standard_normal(
-            len(model.pressure.points))
+        forcing = _hull_forcing(model, rng, i)
         leader.step(lead_model, model.pressure.integrate(lead_model.step(forcing)))
         # Followed (prescribed) first, then free and tied, then tied at half weight (fading).
         tie = 0.0 if i < 5 else 1.0 if i < 20 else 0.5

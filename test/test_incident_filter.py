@@ -195,17 +195,23 @@ def test_new_predictor_is_cross_faded_in():
     np.testing.assert_allclose(estimates[-1], 60.0, rtol=1e-12)
 
 
-def test_cross_faded_window_is_the_mixed_predictors_estimate():
-    # Two predictors of different reach (back, horizon, taps) on a varying record: during
-    # the fade the window is what the mixed predictor matrix (`predictor`) estimates.
-    rng = np.random.default_rng(5)
-    window = ElevationWindow(latency=2, capacity=400, fade=20)
+def _cross_fading_window(rng, latency: int) -> ElevationWindow:
+    """Return a window on a random record, fading between two predictors of other reach."""
+    window = ElevationWindow(latency=latency, capacity=400, fade=20)
     for value in rng.standard_normal(300):
         window.push(value)
     window.set_predictor(Predictor(rng.standard_normal((8 + 6, 50)), 8, np.zeros(14)))
     for value in rng.standard_normal(25):
         window.push(value)
     window.set_predictor(Predictor(rng.standard_normal((12 + 9, 70)), 12, np.zeros(21)))
+    return window
+
+
+def test_cross_faded_window_is_the_mixed_predictors_estimate():
+    # Two predictors of different reach (back, horizon, taps) on a varying record: during
+    # the fade the window is what the mixed predictor matrix (`predictor`) estimates.
+    rng = np.random.default_rng(5)
+    window = _cross_fading_window(rng, latency=2)
     past, future = 15, 8
     for value in rng.standard_normal(22):
         window.push(value)
@@ -251,13 +257,7 @@ def test_fused_coefficients_are_the_window_product(latency):
     # A slot's kernel taps on its own rows of the window of the longest span, through the
     # products fused with each predictor of a cross-fade: the taps times the window.
     rng = np.random.default_rng(7)
-    window = ElevationWindow(latency=latency, capacity=400, fade=20)
-    for value in rng.standard_normal(300):
-        window.push(value)
-    window.set_predictor(Predictor(rng.standard_normal((8 + 6, 50)), 8, np.zeros(14)))
-    for value in rng.standard_normal(25):
-        window.push(value)
-    window.set_predictor(Predictor(rng.standard_normal((12 + 9, 70)), 12, np.zeros(21)))
+    window = _cross_fading_window(rng, latency)
     span, own = 10, 6
     taps = rng.standard_normal((4, 2 * own + 1))
     for value in rng.standard_normal(22):
