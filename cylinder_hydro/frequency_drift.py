@@ -91,7 +91,7 @@ def harmonic_drift(case: Case, free: bool = False, mass: float | None = None) ->
 
 
 def harmonic_drift_record(case: Case, free: bool) -> dict:
-    """Return one JSON record of ``drift --path harmonic``, keys as the time path's."""
+    """Return one JSON record of ``drift --path frequency``, keys as the time path's."""
     return result_record(case, free, harmonic_drift(case, free=free))
 
 
