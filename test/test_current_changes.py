@@ -343,13 +343,16 @@ def test_irregular_sea_free_body_current_step():
 
 
 # The free body through the ramp: its force within 2 %, its sway motion 7.1 % (heave
-# 0.16 %) against the run at the final current over the last 20 s: the ramp's 14 builds
-# are as many hand-overs, each a kick to the free sway's slow mode (docs/irregular.md).
+# 0.16 %) against the run at the final current over the last 20 s. Both runs change their
+# model 7-8 times; the difference is mostly the constant-current run's own slow sway,
+# +0.65 mm over the last 20 s after its last hand-overs, against -0.08 mm in the ramp run
+# (docs/robustness.md): each hand-over's kick to the free sway's slow mode.
 # Measured builds beyond the sea's own 7: noise 0.05 / 0.1 1 / 4, alternation every
 # sample 3; free-body motion 0.15 / 1.28 / 0.32 % in sway.
 _RAMP_FREE_SWAY = pytest.mark.xfail(
     strict=True, raises=AssertionError,
-    reason="free sway 7.1 % after a ramp's 14 hand-overs in an irregular sea (limit 2 %)")
+    reason="free sway 7.1 % after a ramp in an irregular sea (limit 2 %): the slow mode's"
+           " kicks at the hand-overs of both runs")
 
 
 @pytest.mark.slow

@@ -19,6 +19,7 @@ import pytest
 from reference.frequency_domain import solve
 
 from cylinder_hydro import wave_signals as ws
+from cylinder_hydro.body_motion import START_PERIODS
 from cylinder_hydro.coefficients import harmonic_fit
 from cylinder_hydro.figures import offline_exciting_forces
 from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
@@ -215,28 +216,44 @@ def _without_low_frequencies(error, t, w_low):
     return error - basis @ np.linalg.lstsq(basis, error, rcond=None)[0]
 
 
+def _past_the_start(outputs):
+    """Return the scored outputs of a free body once its start centring has faded out.
+
+    The start centring (cylinder_hydro.body_motion) acts from the first model's ramp and
+    fades out over START_PERIODS periods of its tuning frequency after it: the free
+    body's warm-up (docs/irregular.md).
+    """
+    first = next(o for o in outputs if o.diagnostics.ready)
+    end = first.time + START_PERIODS * 2 * math.pi / first.diagnostics.tuning_frequency
+    return [o for o in _scored(outputs) if o.time >= end]
+
+
+# At latency 0 the forecast leaves a slow sway force (below 0.3 of the peak) of -0.03 N/m
+# mean, 0.10 N/m rms, 1.5e-4 and 5e-4 of the force's rms (the fixed body's, against the
+# reference; 0.0003 and 0.023 N/m at one peak period): the centring's spring, 20 N/m^2
+# at zero frequency, turns it into a slow sway of -0.3 to -1.6 mm (docs/irregular.md).
+_SLOW_FORECAST = pytest.mark.xfail(
+    strict=True, raises=AssertionError,
+    reason="free sway 13.4 % scored whole at latency 0 (limit 10 %): a slow offset of"
+           " -0.3 to -1.6 mm from the forecast's slow sway force; 7.7 % in the wave band")
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("latency", [0.0, 2.24])
+@pytest.mark.parametrize("latency", [pytest.param(0.0, marks=_SLOW_FORECAST), 2.24])
 def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
-    # The free sway has no restoring but the centrings and, at zero frequency, no
-    # damping: what the start and the hand-overs between models leave of its slow mode,
-    # and a slow force of the forecast at latency 0, make it wander at frequencies far
-    # below the sea's (docs/irregular.md), a mode no RAO holds. Its content below 0.3 of
-    # the peak (the sea lies in 0.45-1.75) is left out of the sway score; heave, with its
-    # restoring, is scored whole. Measured, sway / heave: 7.8 % / 6.8 % at latency 0,
-    # 0.99 % / 1.9 % at 2.24 s; the sway scored whole 13.2 % and 1.27 % (max/rms 4.9:
-    # at the scored window's start, where the start centring's fade still acts).
+    # The whole motion, the sway's slow content (a mode no RAO holds) included, from the
+    # end of the start centring's fade on: 51 s of the 100 s record, four models in turn.
+    # Measured, sway / heave: 13.4 % / 7.0 % at latency 0, 1.14 % / 1.85 % at 2.24 s
+    # (max/rms 3.4 / 3.3); the sway without its content below 0.3 of the peak 7.7 % and
+    # 0.99 %.
     tp = 2.24
     comps, eta = _sea(tp, 3.3, 1, 100.0)
-    scored = _scored(_run(eta, body="free", latency=latency))
+    scored = _past_the_start(_run(eta, body="free", latency=latency))
     assert len(scored) >= round(30.0 / DT)
     t = np.array([o.time for o in scored])
     motion = np.array([o.motion.position for o in scored])
     raos = _transfer(np.array([c.w0 for c in comps]), ("rao_sway", "rao_heave"))
-    reference = _superposition(comps, t, raos)
-    error = motion - reference
-    error[:, 0] = _without_low_frequencies(error[:, [0]], t, 0.3 * 2 * math.pi / tp)[:, 0]
-    nrms, ratio = _errors(reference + error, reference)
+    nrms, ratio = _errors(motion, _superposition(comps, t, raos))
     assert np.all(nrms <= (0.10 if latency == 0.0 else 0.02)), nrms
     assert np.all(ratio <= 4.0), ratio
 
