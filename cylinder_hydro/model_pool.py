@@ -38,7 +38,9 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -51,11 +53,34 @@ _worker: ProcessPoolExecutor | None = None
 _worker_lock = threading.Lock()
 
 
-def _one_blas_thread() -> None:
-    """Worker initializer: one BLAS thread, as the node steps; builds repeat to the bit."""
+#: Seconds between the worker's checks that the process it builds for is still alive.
+PARENT_POLL_S = 0.5
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit the worker as soon as its parent ``parent`` (pid) is gone.
+
+    A parent killed by SIGKILL runs no clean-up, and the worker would wait for jobs
+    forever (it holds both ends of its queue's pipe, so it never reads an end of file):
+    an orphan of about 100 MB per killed node. Polling the parent's pid, rather than
+    PR_SET_PDEATHSIG, works on every POSIX system, and is not fired by the exit of the
+    parent's thread that happened to start the worker.
+    """
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
+def _init_worker(parent: int) -> None:
+    """Worker initializer: one BLAS thread and a watch on the parent ``parent`` (pid).
+
+    One BLAS thread, as the node steps, so that builds repeat to the bit.
+    """
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(limits=1, user_api="blas")
+    threading.Thread(target=_watch_parent, args=(parent,), name="parent-watch",
+                     daemon=True).start()
 
 
 def _import_models() -> None:
@@ -70,13 +95,15 @@ def model_worker() -> ProcessPoolExecutor:
     rclpy/DDS context. One process serves every estimator of the interpreter; it is
     started, and imports the model code (1-4 s on a loaded machine), as soon as the
     first estimator is made, so that the first build does not wait for it. Builds of
-    several estimators queue in it. A worker that died is replaced at the next call.
+    several estimators queue in it. A worker that died is replaced at the next call; a
+    worker whose parent died exits within :data:`PARENT_POLL_S`.
     """
     global _worker
     with _worker_lock:
         if _worker is None or getattr(_worker, "_broken", False):
             _worker = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
-                                          initializer=_one_blas_thread)
+                                          initializer=_init_worker,
+                                          initargs=(os.getpid(),))
             _worker.submit(_import_models)
         return _worker
 

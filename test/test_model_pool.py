@@ -1,11 +1,16 @@
 """ModelPool: one build in flight, a newer target replaces the queued one, cache hits, switch.
 
-And the estimator's worker process: its model is the one built here, to the last bit.
+And the estimator's worker process: its model is the one built here, to the last bit, and
+it ends with the process it builds for, even one killed by SIGKILL.
 """
 
 import math
 import os
+import signal
+import subprocess
+import sys
 import threading
+import time
 from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
@@ -13,7 +18,7 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from cylinder_hydro.loads import EstimatorConfig
-from cylinder_hydro.model_pool import ModelPool, model_worker
+from cylinder_hydro.model_pool import PARENT_POLL_S, ModelPool, model_worker
 from cylinder_hydro.model_slot import ModelSlot, build_model
 
 W = 2.0  # tuning frequency (rad/s): a period of pi s
@@ -165,6 +170,46 @@ def test_the_estimator_builds_in_another_process_the_same_model_to_the_bit():
         (f1, s1), (f2, s2) = (s.step(s.kernels.taps @ window) for s in slots)
         assert np.array_equal(f1, f2) and np.array_equal(s1, s2)
     assert np.any(f1 != 0.0)
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, dead but not yet reaped, does not)."""
+    try:
+        with open(f'/proc/{pid}/stat') as stat:
+            return stat.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False
+
+
+_HOLDER = """
+import os, sys, time
+from cylinder_hydro.model_pool import model_worker
+print(model_worker().submit(os.getpid).result(), flush=True)
+time.sleep(120)
+"""
+
+
+@pytest.mark.skipif(not os.path.isdir('/proc/self'), reason='reads /proc')
+def test_the_worker_exits_when_its_process_is_killed():
+    # SIGKILL runs no clean-up in the parent: the worker must notice by itself.
+    holder = subprocess.Popen([sys.executable, '-c', _HOLDER], stdout=subprocess.PIPE,
+                              text=True)
+    worker = None
+    try:
+        worker = int(holder.stdout.readline())
+        time.sleep(2 * PARENT_POLL_S)
+        assert _alive(worker), 'the worker must live while its parent does'
+        holder.kill()
+        holder.wait()
+        deadline = time.monotonic() + 10 * PARENT_POLL_S + 5.0
+        while _alive(worker) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(worker)
+    finally:
+        holder.kill()
+        holder.wait()
+        if worker is not None and _alive(worker):  # no orphan left by a failure
+            os.kill(worker, signal.SIGKILL)
 
 
 def test_the_switch_note_says_when_the_new_model_is_ready_and_takes_over():
