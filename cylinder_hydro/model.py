@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from .conditions import beach_damping, boundary_operators
 from .forces import HullPressure
@@ -163,6 +164,14 @@ class TimeDomainModel:
     def time(self) -> float:
         """Time (s) of the newest level."""
         return self.stepper.index * self.spec.dt
+
+    @property
+    def pressure_operator(self) -> sp.csr_matrix:
+        """Hull pressure (Pa) as one sparse matrix on the stepper's state.
+
+        :meth:`~cylinder_hydro.forces.HullPressure.state_operator` of the model's levels.
+        """
+        return self._pressure_op
 
     def body_forcing(self, X: np.ndarray, X_dot: np.ndarray, out: np.ndarray) -> None:
         """Add the body condition dX/dt . n - X . m (m/s) of motion X (m) to ``out``."""

@@ -1,0 +1,54 @@
+"""The time step's share of the model's exciting force, from the stepper's recursion.
+
+The steady periodic solution of the recursion must be what a ramped run of the same
+model settles to (an independent path: stepping and a harmonic fit), and its distance
+from the harmonic problem on the same panels must fall as dt^2 (BDF2).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from cylinder_hydro.coefficients import Case, RunSettings, diffraction_run, harmonic_fit
+from cylinder_hydro.model import ModelSpec, TimeDomainModel
+from cylinder_hydro.time_error import discrete_exciting_force, time_step_error
+
+G = 9.81
+
+
+def _case(nondim_omega: float, steps: int, fn: float = 0.0) -> Case:
+    return Case.nondimensional(nondim_omega, fn, run=RunSettings(
+        steps_per_period=steps, periods=24, ramp_periods=3.0, fit_periods=4))
+
+
+@pytest.mark.parametrize("nondim_omega, steps, fn", [(1.2, 33, 0.0), (0.8, 25, 0.07)])
+def test_the_recursion_s_periodic_solution_is_what_a_run_settles_to(nondim_omega, steps, fn):
+    case = _case(nondim_omega, steps, fn)
+    model = TimeDomainModel(case.model_spec())
+    t, F = diffraction_run(model, case, case.incident_wave())
+    fit = slice(len(t) - case.run.fit_periods * steps, None)
+    _, stepped = harmonic_fit(t[fit], F[fit], case.omega_e)  # amplitudes of exp(+i w t)
+    predicted = np.conj(discrete_exciting_force(model))
+    # Measured: 1.1e-6 and 2.5e-7 of |F| (the run's residual transient), where the time
+    # step alone moves the force by 1.4-2.3 % at these steps per period.
+    assert np.max(np.abs(stepped - predicted)) < 1e-5 * np.max(np.abs(predicted))
+
+
+def test_the_time_step_s_share_falls_as_dt_squared():
+    w = 1.2 * math.sqrt(G)
+    errors = []
+    for steps in (33, 66, 132):
+        spec = ModelSpec(omega_e=w, dt=2 * math.pi / w / steps, damping_zone=2.5)
+        error = time_step_error(TimeDomainModel(spec))
+        assert error.steps_per_period == pytest.approx(steps)
+        errors.append(error.relative[1])  # heave, the larger
+    assert errors[0] > 0.01  # 2.3 % at 33 steps: what the node has at 20 Hz here
+    for coarse, fine in zip(errors, errors[1:], strict=False):
+        assert 3.8 < coarse / fine < 4.2  # measured 4.02, 4.00
+
+
+def test_a_model_without_zones_is_refused():
+    spec = ModelSpec(omega_e=3.13, dt=0.05, damping_zone=0.0)
+    with pytest.raises(ValueError, match="damping_zone"):
+        time_step_error(TimeDomainModel(spec))
