@@ -81,6 +81,16 @@ class HullPressure:
         """Force (N/m) on the body, [Fx, Fz], from panel pressures (Pa)."""
         return pressure @ self._weights
 
+    def force_rows(self, rows):
+        """Return ``integrate`` folded into ``rows`` (n_hull, k) of panel pressures: (2, k).
+
+        ``rows`` @ x is a pressure (Pa) on the hull panels, dense or sparse (CSR); the
+        result @ x is its force [Fx, Fz] (N/m), in one product of two rows.
+        """
+        if sp.issparse(rows):
+            return canonical_csr(sp.csr_matrix(self._weights.T) @ rows)
+        return self._weights.T @ rows
+
     def m_terms(self) -> np.ndarray:
         """(n . grad) grad Phi on the hull panels (1/s), shape (n_hull, 2)."""
         return np.einsum("pij,pj->pi", self.hessian, self.normals)

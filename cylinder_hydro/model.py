@@ -156,6 +156,7 @@ class TimeDomainModel:
         self._pressure_op = self.pressure.state_operator(
             self.operators.dt1, self.operators.levels, self.grid.size
         )
+        self._force_op = self.pressure.force_rows(self._pressure_op)  # (2, 2 L N)
         self._phasors = None  # (hull, free-surface) PointPhasors, built on first use
         self._wave_cache = (None, None, None)  # (IncidentWave, t, its values), one attribute
 
@@ -246,6 +247,17 @@ class TimeDomainModel:
         p = np.zeros(self._pressure_op.shape[0])
         sparse_matvec_add(self._pressure_op, st.state(), p)
         return p
+
+    def step_force(self, forcing: np.ndarray) -> np.ndarray:
+        """Advance one step; return the force [Fx, Fz] (N/m) of the dynamic pressure (a new array).
+
+        ``pressure.integrate(step(forcing))`` as one product of two rows on the state.
+        """
+        st = self.stepper
+        st.advance(forcing)
+        f = np.zeros(2)
+        sparse_matvec_add(self._force_op, st.state(), f)
+        return f
 
 
 def _as_slice(idx: np.ndarray) -> np.ndarray | slice:

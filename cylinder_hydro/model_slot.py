@@ -22,7 +22,14 @@ import numpy as np
 
 from .body_motion import START_PERIODS, TIE_FADE_PERIODS, BodyMotion, DirectCoupling, start_weight
 from .coefficients import ramp
-from .incident_filter import ElevationWindow, band, design_kernels, factor_kernels, kernel_span
+from .incident_filter import (
+    ElevationWindow,
+    KernelFactors,
+    band,
+    design_kernels,
+    factor_kernels,
+    kernel_span,
+)
 from .model import ModelSpec, TimeDomainModel
 from .model_pool import ModelPool
 from .second_order import SecondOrderForce
@@ -38,8 +45,12 @@ class IncidentParts:
     and of the second-order force (its incident fields) are one stacked kernel matrix on
     the elevation window (:mod:`cylinder_hydro.incident_filter`), ``span`` samples on each
     side of the sample stepped, held as its low-rank factors (``KernelFactors``);
-    ``band_top`` (rad/s) is the top of its pass band. Designing them takes a good part
-    of a second, so they are never made on the stepping path.
+    ``band_top`` (rad/s) is the top of its pass band. The hull pressure enters the force
+    only through its integral, so its rows of the factors' basis are folded into the two
+    rows of the incident force [Fx, Fz] (N/m per m of elevation): the basis' rows are the
+    forcing on the N panels, that force, the second-order fields (``parts`` = (N, N + 2)).
+    Designing them takes a good part of a second, so they are never made on the stepping
+    path.
     """
 
     def __init__(self, model: TimeDomainModel):
@@ -49,15 +60,19 @@ class IncidentParts:
         self.span = kernel_span(w_tune, spec.current, spec.hull.radius, spec.g, spec.dt)
         self.band_top = band(w_tune, spec.current, spec.g)[0]
         n, n_hull = model.grid.size, len(model.pressure.points)
-        self.parts = (n, n + n_hull)
+        self.parts = (n, n + 2)
         second_order = self.second_order
 
         def vectors(k, w):
             return np.vstack([model.incident_vectors(k, w), second_order.incident_vectors(k, w)])
 
-        self.kernels = factor_kernels(design_kernels(
+        kernels = factor_kernels(design_kernels(
             vectors, w_tune, spec.current, spec.g, spec.fs_condition, spec.dt,
             self.span, self.span))
+        basis = kernels.basis
+        self.kernels = KernelFactors(np.ascontiguousarray(np.vstack([
+            basis[:n], model.pressure.force_rows(basis[n:n + n_hull]), basis[n + n_hull:]])),
+            kernels.taps)
 
 
 @dataclass(frozen=True)
@@ -139,6 +154,7 @@ class ModelSlot:
         self.ramp_s = ramp_s
         self.steps = 0
         self.forced_steps = 0  # steps with the incident wave, the ramp's clock
+        self.age = 0.0  # time (s) forced by the wave: forced_steps x dt
         self._unforced = np.zeros(model.grid.size)
         self.body = None if built.coupling is None else BodyMotion(built.coupling)
         incident = built.incident
@@ -151,12 +167,13 @@ class ModelSlot:
         self.span, self.band_top = incident.span, incident.band_top
         self.kernels = incident.kernels
         self._dt = model.spec.dt
-        # The kernels' fields each step, written in place: the forcing on the panels (the
-        # model steps with that view), the incident hull pressure, the second-order fields.
-        self._values = np.empty(self.kernels.basis.shape[0])
+        # The kernels' values each step, written in place: the forcing on the panels (the
+        # model steps with that view), the incident force, the second-order fields, and two
+        # entries for the motion that the second-order force completes its input with.
+        values = np.empty(self.kernels.basis.shape[0] + 2)
         n, m = incident.parts
-        self._forcing_values, self._pressure_values, self._second_values = (
-            self._values[:n], self._values[n:m], self._values[m:])
+        self._incident, self._forcing_values, self._force_values, self._second_values = (
+            values[:-2], values[:n], values[n:m], values[m:])
 
     def step(self, coefficients: np.ndarray | None, leader: ModelSlot | None = None,
              tie: float = 0.0):
@@ -180,15 +197,13 @@ class ModelSlot:
             return np.zeros(2), None
         # As in diffraction_run, the k-th forced step has the ramp at k dt.
         self.forced_steps += 1
-        age = self.forced_steps * self._dt
+        self.age = age = self.forced_steps * self._dt
         gain = 1.0 if age >= self.ramp_s else float(ramp(age, self.ramp_s)[0])
         if gain != 1.0:
             coefficients = coefficients * gain
-        values = self._values
-        np.dot(self.kernels.basis, coefficients, out=values)
-        p = model.step(self._forcing_values)
-        p += self._pressure_values
-        force = model.pressure.integrate(p)
+        np.dot(self.kernels.basis, coefficients, out=self._incident)
+        force = model.step_force(self._forcing_values)
+        force += self._force_values
         if self.body is not None:
             follow = None if leader is None or leader.body is None else leader.body
             if follow is None:
@@ -203,13 +218,7 @@ class ModelSlot:
             force = self.body.step(model, force, follow, gain, start,
                                    tie if gain == 1.0 else 0.0)
             self.X, self.X_dot = self.body.position, self.body.velocity
-        second = self.second_order.instantaneous(self._second_values, 0.0, self.X, self.X_dot)
-        return force, second
-
-    @property
-    def age(self) -> float:
-        """Time (s) this model has been forced by the wave: forced steps x dt."""
-        return self.forced_steps * self.model.spec.dt
+        return force, self.second_order.with_incident(self._second_values, self.X)
 
     @property
     def ramped(self) -> bool:

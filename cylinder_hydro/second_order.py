@@ -781,6 +781,23 @@ class SecondOrderForce:
         ny = len(z) - 2
         self._fields(wave, t, gain, z[:ny])
         z[ny:] = X
+        return self._form_at(z)
+
+    def with_incident(self, z: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """:meth:`instantaneous` on incident fields' values given in place in ``z``.
+
+        ``z`` (n_fields + 2,) holds the values of the fields' incident part
+        (:meth:`incident_vectors`, the ramp's gain applied) in its first n_fields entries;
+        the model's part and the motion X (m) are written into it, so that the values
+        are not copied. Returns [Fx, Fz] (N/m).
+        """
+        ny = len(z) - 2
+        sparse_matvec_add(self._state_rows, self.model.stepper.state(), z[:ny])
+        z[ny:] = X
+        return self._form_at(z)
+
+    def _form_at(self, z: np.ndarray) -> np.ndarray:
+        """Return the total quadratic form [Fx, Fz] (N/m) at z = (fields, X)."""
         u = self._u
         u[:] = 0.0
         sparse_matvec_add(self._form, z, u)
