@@ -527,10 +527,6 @@ class ElevationWindow:
             return None
         return ((new, b), (old, 1.0 - b)) if old is not None and b < 1.0 else ((new, 1.0),)
 
-    def available(self, past: int, future: int) -> bool:
-        """Whether :meth:`window` (past, future) exists at this sample."""
-        return self._terms(past, future) is not None
-
     def window(self, past: int, future: int) -> np.ndarray | None:
         """Return eta[m - past .. m + future] (m) for m = count - 1 - latency, or None.
 

@@ -18,6 +18,7 @@ for there if it is not done (:mod:`cylinder_hydro.loads`, Reproducibility).
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
@@ -121,6 +122,8 @@ class WaveIdentifier:
             self._spectral: SpectralFit | None = None
         self._tones: tuple[SpectralComponent, ...] = ()
         self._tones_fit = None
+        self._peak_of: tuple[SpectralComponent, ...] | None = None  # tones of _peak
+        self._peak = 0.0
 
     def identify(self, eta: float, n: int, warnings: list[str]) -> tuple[SpectralComponent, ...]:
         """Push sample n, elevation eta (m); return the tones of the latest fit (or none)."""
@@ -172,7 +175,10 @@ class WaveIdentifier:
             return float(self.config.wave_frequency)
         if not tones:
             return None
-        return max(tones, key=lambda c: c.amplitude).frequency
+        if tones is not self._peak_of:  # the same tones at most samples: found once
+            self._peak_of = tones
+            self._peak = max(tones, key=lambda c: c.amplitude).frequency
+        return self._peak
 
     def due(self, n: int) -> Future | None:
         """Return the decomposition to be taken at sample n, if any."""
@@ -221,33 +227,40 @@ class ElevationForecast:
         self._fit = DelayedJob("wave-load-predictor", delay_steps)
 
     def update(self, n: int, w_peak: float | None, current: float,
-               kernels: list[tuple[int, np.ndarray]], warnings: list[str]) -> None:
+               kernels: Callable[[], list[tuple[int, np.ndarray]]],
+               warnings: list[str]) -> None:
         """Refit the predictor every identification interval, at sample n, in the worker.
 
-        ``kernels`` are the kernel span (samples) and factors' ``taps`` of each model
+        ``kernels()`` returns the kernel span (samples) and factors' ``taps`` of each model
         stepped, whose products with the new predictor the worker forms too
-        (:meth:`~cylinder_hydro.incident_filter.ElevationWindow.coefficients`); ``w_peak``
-        the peak frequency (rad/s) or None, ``current`` the valid measured current (m/s).
+        (:meth:`~cylinder_hydro.incident_filter.ElevationWindow.coefficients`); it is
+        called at the samples of a refit only. ``w_peak`` is the peak frequency (rad/s) or
+        None, ``current`` the valid measured current (m/s).
         """
+        self._take(n, warnings)
+        first = not self.window.predicting  # the first fit at once: forcing waits for it
+        if first or (n + 1) % self._predict_every == 0:
+            self._submit(n, w_peak, current, kernels(), first, warnings)
+        self._take(n, warnings)
+
+    def _submit(self, n: int, w_peak: float | None, current: float,
+                kernels: list[tuple[int, np.ndarray]], first: bool,
+                warnings: list[str]) -> None:
+        """Submit the fit of sample n (:meth:`update`) once its record is long enough."""
         cfg = self.config
         spans = [span for span, _ in kernels]
         if not spans and w_peak is not None:
             spans = [kernel_span(w_peak, current, cfg.radius, cfg.gravity, cfg.time_step)]
         horizon = max(spans, default=0) - self.latency_steps
-        self._take(n, warnings)
-        received = n + 1
-        first = not self.window.predicting  # the first fit at once: forcing waits for it
         w = w_peak or self._w_longest
         w_top = band(w, current, cfg.gravity)[1]  # the kernels' taper end
-        if horizon > 0 and (first or received % self._predict_every == 0) \
-                and received >= minimum_fit_samples(horizon, cfg.time_step, w_top):
+        if horizon > 0 and n + 1 >= minimum_fit_samples(horizon, cfg.time_step, w_top):
             if not self._fit.running:
                 self._fit.submit(
                     n, _fit_and_fuse, self.window.history(self._predict_history), horizon,
                     cfg.time_step, PREDICTOR_SPREAD * w, w_top, self.latency_steps, kernels)
             elif not first:
                 warnings.append("elevation predictor fit still running: update skipped")
-        self._take(n, warnings)
 
     def _take(self, n: int, warnings: list[str]) -> None:
         """Hand a predictor fit due at sample n to the elevation window."""

@@ -431,6 +431,7 @@ class WaveLoadEstimator:
                                functools.partial(make_slot, config.ramp_periods),
                                delay, _CACHE_SIZE, _SETTLE_PERIODS, _BLEND_PERIODS,
                                model_worker)
+        self._kernels = functools.partial(model_kernels, self._pool)  # the slots' at a refit
         self._drift_values: deque[tuple[float, float]] = deque(maxlen=max(1, round(
             config.drift_window / dt)))
         self._drift_sum = (0.0, 0.0)  # of the values held (N/m)
@@ -467,7 +468,7 @@ class WaveLoadEstimator:
         self._forecast.window.push(eta)
         tones = gate.within_band(self._wave.identify(eta, n, warnings), errors)
         w_peak = self._wave.peak_frequency(tones)
-        self._forecast.update(n, w_peak, gate.current or 0.0, model_kernels(pool), warnings)
+        self._forecast.update(n, w_peak, gate.current or 0.0, self._kernels, warnings)
         U = gate.target_current(float(current), tones, w_peak, errors, warnings)
         tones = gate.within_breaking(tones, U, errors)
         if w_peak is not None:
@@ -497,16 +498,16 @@ class WaveLoadEstimator:
         second = models.second
         if second is None:
             return None
-        if not finite_pair(second):
+        # Python floats: the same sums as numpy's on 2-vectors, without its per-call cost.
+        fx, fz = second.tolist()
+        if not (math.isfinite(fx) and math.isfinite(fz)):
             warnings.append("second-order force is not finite: drift withheld")
             self._drift_values.clear()
             self._drift_sum = (0.0, 0.0)
             return None
         if not models.ready:
             return None
-        # Python floats: the same sums as numpy's on 2-vectors, without its per-call cost.
         values, (sx, sz) = self._drift_values, self._drift_sum
-        fx, fz = second.tolist()
         if len(values) == values.maxlen:
             ox, oz = values[0]
             sx, sz = sx - ox, sz - oz
@@ -545,22 +546,14 @@ class WaveLoadEstimator:
         """Return the step's diagnostics; ``start`` is its perf_counter start (s)."""
         gate, pool = self._gate, self._pool
         model_current, tuning = models.key
+        current = gate.current
+        # Positional, in the fields' order: a named tuple made a little quicker.
         return Diagnostics(
-            latency=time.perf_counter() - start,
-            current=gate.current if gate.current is not None else 0.0,
-            filtered_current=gate.filter.value,
-            target_current=U,
-            tau=U * tuning / self.config.gravity,
-            wave=tones,
-            tuning_frequency=tuning,
-            model_current=model_current,
-            switching=pool.switching,
-            builds=pool.builds,
-            cache_hits=pool.cache_hits,
-            ready=bool(models.ready),
-            wave_age=models.age,
-            warnings=tuple(errors + warnings),
-            errors=tuple(errors),
+            time.perf_counter() - start, current if current is not None else 0.0,
+            gate.filter.value, U, U * tuning / self.config.gravity, tones, tuning,
+            model_current, pool.switching, pool.builds, pool.cache_hits, bool(models.ready),
+            models.age, tuple(errors + warnings) if errors or warnings else (),
+            tuple(errors) if errors else (),
         )
 
     def wait_for_workers(self) -> float:

@@ -278,17 +278,16 @@ def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
     X, X_dot = ZERO, ZERO
     active, pending = pool.active, pool.pending
     span = max(model_spans(pool), default=0)
-    forced = span > 0 and elevation.available(span, span)
 
-    def own(slot: ModelSlot) -> np.ndarray | None:
-        return elevation.coefficients(slot.kernels.taps, span, span, span - slot.span) \
-            if forced else None
+    def own(slot: ModelSlot) -> np.ndarray | None:  # None while the window is not there
+        return elevation.coefficients(slot.kernels.taps, span, span, span - slot.span)
 
     if active is not None:
         band_top = active.band_top
-        force, second = active.step(own(active))
+        coefficients = own(active)
+        force, second = active.step(coefficients)
         key = active.key
-        ready, age = forced and active.ramped, active.age
+        ready, age = coefficients is not None and active.ramped, active.age
         X, X_dot = active.X, active.X_dot
     if pending is not None:
         # A free body follows (then is tied to) the output's motion until it is blended in.

@@ -799,6 +799,6 @@ class SecondOrderForce:
     def _form_at(self, z: np.ndarray) -> np.ndarray:
         """Return the total quadratic form [Fx, Fz] (N/m) at z = (fields, X)."""
         u = self._u
-        u[:] = 0.0
+        u.fill(0.0)
         sparse_matvec_add(self._form, z, u)
-        return u.reshape(2, -1) @ z
+        return np.dot(u.reshape(2, -1), z)

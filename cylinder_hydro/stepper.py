@@ -101,6 +101,7 @@ class Stepper:
         self._history = canonical_csr(sp.hstack(blocks))
         self._p0 = canonical_csr(operators.P[0])
         self._scale = np.ascontiguousarray(operators.scale, dtype=float)
+        self._levels = levels
         self.reset()
 
     @property
@@ -114,7 +115,7 @@ class Stepper:
         Allocates fresh state and scratch arrays, so a shallow copy of a stepper
         followed by reset() steps independently of the original (shared factors).
         """
-        n, levels = self.size, self.ops.levels
+        n, levels = self.size, self._levels
         self._ring = np.zeros((levels + _SPARE_LEVELS, 2, n))
         self._pos = _SPARE_LEVELS  # row of the newest level
         self._r = np.empty(n)
@@ -123,9 +124,10 @@ class Stepper:
         self.index = 0
 
     def _view(self) -> None:
-        window = self._ring[self._pos : self._pos + self.ops.levels]
+        window = self._ring[self._pos : self._pos + self._levels]
         self.phi = window[:, 0]  # phi[0] is the newest level
         self.phin = window[:, 1]
+        self._state = window.reshape(-1)
 
     def state(self) -> np.ndarray:
         """Return the newest L levels as one contiguous vector (a view), shape (2 L N,).
@@ -133,14 +135,14 @@ class Stepper:
         Layout [phi(i), phi_n(i), phi(i-1), phi_n(i-1), ...], i the newest level;
         phi in m^2/s, phi_n in m/s.  Valid until the next step.
         """
-        return self._ring[self._pos : self._pos + self.ops.levels].reshape(-1)
+        return self._state
 
     def advance(self, forcing: np.ndarray) -> np.ndarray:
         """Advance one step with forcing f(i+1) of shape (N,); return a view of phi(i+1).
 
         The view is overwritten by later steps; :meth:`step` returns a copy.
         """
-        levels = self.ops.levels
+        levels = self._levels
         if self._pos == 0:  # move the live levels (all but the oldest) to the far end
             keep = self._ring[: levels - 1].copy()
             self._pos = self._ring.shape[0] - levels + 1
