@@ -562,11 +562,13 @@ class ElevationWindow:
                 if P is not None:  # without a predictor the operator is a view of left
                     self._fused[key] = fused
             M, lag = fused[2], fused[3]
-            term = M @ buffer[end - lag - M.shape[1]:end - lag]
+            term = np.dot(M, buffer[end - lag - M.shape[1]:end - lag])
+            if weight != 1.0:
+                term *= weight
             if out is None:
-                out = term if weight == 1.0 else weight * term
+                out = term
             else:
-                out += weight * term
+                out += term
         return out
 
 
@@ -597,4 +599,7 @@ def window_operator(left: np.ndarray, P: Predictor | None, latency: int, past: i
     out[:, L - 1 - newest:L - 1 - newest + start] = full[:, :start]  # data behind P's rows
     row = P.back - 1 - newest
     out[:, L - taps:] += (full[:, start:last] @ P.matrix[start + row:last + row])[:, ::-1]
-    return out, 0
+    # The oldest samples a model of a shorter span than the window's leaves out: zero
+    # columns, dropped from the product.
+    used = np.flatnonzero(np.any(out != 0.0, axis=0))
+    return np.ascontiguousarray(out[:, used[0] if used.size else L:]), 0

@@ -68,7 +68,8 @@ class InputGate:
                                     config.current_resolution, config.current_hysteresis)
         # Memos of pure functions of (frequency, current), evaluated at every step.
         self._breaking_memo: dict[tuple[float, float], float] = {}
-        self._problem_memo: dict[tuple, str | None] = {}
+        self._problem_memo: dict[float, str | None] = {}  # by current, for the frequencies
+        self._problem_frequencies: list[float] | None = None
         w = config.wave_frequency
         self._eta_limit = self.breaking_amplitude(w if w > 0 else self.w_longest, 0.0)
         self._jump: float | None = None  # current jump waiting to be confirmed (m/s)
@@ -83,6 +84,7 @@ class InputGate:
         self._burst_steps = 0
         self._above_key: tuple | None = None
         self._above: tuple[str, ...] = ()
+        self._frequencies_of: tuple = (None, None, [])  # (tones, w_tune, their frequencies)
 
     def breaking_amplitude(self, w_e: float, U: float) -> float:
         """Largest amplitude (m) of a wave of encounter frequency w_e (rad/s) in current U (m/s).
@@ -209,10 +211,11 @@ class InputGate:
 
     def _current_problem(self, U: float, frequencies: list[float]) -> str | None:
         """Why current U (m/s) cannot carry waves of these encounter frequencies, or None."""
-        key = (U, *frequencies)
+        if frequencies is not self._problem_frequencies:  # a memo per list of frequencies
+            self._problem_frequencies, self._problem_memo = frequencies, {}
         memo = self._problem_memo
-        if key in memo:
-            return memo[key]
+        if U in memo:
+            return memo[U]
         problem = None
         try:
             for w in frequencies:
@@ -222,7 +225,7 @@ class InputGate:
             problem = str(error)
         if len(memo) > 256:
             memo.clear()
-        memo[key] = problem
+        memo[U] = problem
         return problem
 
     def target_current(self, U: float, tones, w_tune, errors: list[str],
@@ -235,8 +238,10 @@ class InputGate:
         identification can report; the target, too (rounding can carry it past
         tau = 1/4).
         """
-        frequencies = [c.frequency for c in tones] + ([w_tune] if w_tune else [])
-        frequencies = frequencies or [self.w_longest]
+        if tones is not self._frequencies_of[0] or w_tune != self._frequencies_of[1]:
+            frequencies = [c.frequency for c in tones] + ([w_tune] if w_tune else [])
+            self._frequencies_of = (tones, w_tune, frequencies or [self.w_longest])
+        frequencies = self._frequencies_of[2]  # the same at most samples: made once
         measured = self._measured_current(U, frequencies, errors, warnings)
         filt = self.filter
         target = filt.update(measured)

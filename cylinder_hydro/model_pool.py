@@ -137,6 +137,10 @@ class ModelPool:
         A tuning frequency w of a model in use, pending or cached for U is kept while
         |w_peak - w| <= tolerance w.
         """
+        active = self.active  # the usual case, checked first as the loop below would
+        if active is not None and active.key[0] == U \
+                and abs(w_peak - active.key[1]) <= tolerance * active.key[1]:
+            return active.key
         candidates = [k for k in self._models if k[0] == U and k not in self.failed]
         for slot in (self.pending, self.active):
             if slot is not None and slot.key[0] == U:

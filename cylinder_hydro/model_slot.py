@@ -174,10 +174,11 @@ class ModelSlot:
         n, m = incident.parts
         self._incident, self._forcing_values, self._force_values, self._second_values = (
             values[:-2], values[:n], values[n:m], values[m:])
+        self._forced, self._second = False, None  # of the last step
 
     def step(self, coefficients: np.ndarray | None, leader: ModelSlot | None = None,
-             tie: float = 0.0):
-        """Advance one step; return (F1 (2,) N/m, F2 (2,) N/m or None).
+             tie: float = 0.0) -> np.ndarray:
+        """Advance one step; return F1 (2,) N/m (:meth:`second_order_force` gives F2).
 
         ``coefficients`` is ``kernels.taps`` times the elevation window (m) ``span``
         samples on each side of the sample stepped
@@ -192,9 +193,10 @@ class ModelSlot:
         """
         model = self.model
         self.steps += 1
+        self._forced, self._second = coefficients is not None, None
         if coefficients is None:
             model.step(self._unforced)  # from rest, unforced: the body stays at rest
-            return np.zeros(2), None
+            return np.zeros(2)
         # As in diffraction_run, the k-th forced step has the ramp at k dt.
         self.forced_steps += 1
         self.age = age = self.forced_steps * self._dt
@@ -218,7 +220,17 @@ class ModelSlot:
             force = self.body.step(model, force, follow, gain, start,
                                    tie if gain == 1.0 else 0.0)
             self.X, self.X_dot = self.body.position, self.body.velocity
-        return force, self.second_order.with_incident(self._second_values, self.X)
+        return force
+
+    def second_order_force(self) -> np.ndarray | None:
+        """Return F2 (2,) N/m at the step just taken, None after an unforced one.
+
+        Evaluated at its first call after a step, so that a pending slot whose F2 is not
+        blended in yet does not evaluate it (its state and motion stay those of the step).
+        """
+        if self._second is None and self._forced:
+            self._second = self.second_order.with_incident(self._second_values, self.X)
+        return self._second
 
     @property
     def ramped(self) -> bool:
@@ -285,20 +297,22 @@ def step_models(pool: ModelPool, elevation: ElevationWindow) -> ModelsStep:
     if active is not None:
         band_top = active.band_top
         coefficients = own(active)
-        force, second = active.step(coefficients)
+        force = active.step(coefficients)
+        second = active.second_order_force()
         key = active.key
         ready, age = coefficients is not None and active.ramped, active.age
         X, X_dot = active.X, active.X_dot
     if pending is not None:
         # A free body follows (then is tied to) the output's motion until it is blended in.
         fade = TIE_FADE_PERIODS * 2 * math.pi / pending.key[1]
-        f_new, s_new = pending.step(own(pending), active,
-                                    float(ramp(pool.time_to_take_over(pending), fade)[0]))
+        f_new = pending.step(own(pending), active,
+                             float(ramp(pool.time_to_take_over(pending), fade)[0]))
         weight = pool.blend_weight(pending)
         if weight > 0.0:
             force = (1.0 - weight) * force + weight * f_new
             X = (1.0 - weight) * X + weight * pending.X
             X_dot = (1.0 - weight) * X_dot + weight * pending.X_dot
+            s_new = pending.second_order_force()
             if second is not None and s_new is not None:
                 second = (1.0 - weight) * second + weight * s_new
         if weight >= 1.0:
