@@ -14,6 +14,7 @@ not throughput), so that load from other jobs hits both alike.
 from __future__ import annotations
 
 import json
+import math
 import os
 import resource
 import sys
@@ -391,7 +392,8 @@ def node_realtime_builds(body: str = "fixed", worker: str = "process", steps: in
     return out
 
 
-def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_STEPS):
+def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_STEPS,
+                       blocks: int = 8):
     """Latency of the ROS node's elevation callback (median, p99, us), or None without rclpy.
 
     The whole callback of :class:`~cylinder_hydro.ros.wave_load_node.WaveLoadNode` per
@@ -399,13 +401,20 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
     the diagnostics once a second; called directly on a node in a private context, no
     executor, no subscriber. Discovery is kept on this host when the environment does
     not say otherwise: the measurement needs no peer.
+
+    Beside it, in alternating blocks of ``steps / blocks`` calls, the floors rclpy sets:
+    a callback that only stamps and publishes the two wrenches on the node's publishers
+    (``publish_floor_median_us``), and one that does nothing (``empty_median_us``); and
+    the time rclpy's executor takes to hand one queued sample to a callback that does
+    nothing (``dispatch_median_us``, :func:`_executor_dispatch`), which a live node
+    adds to every callback.
     """
     try:
         import rclpy
         from rclpy.parameter import Parameter
         from std_msgs.msg import Float64
 
-        from .ros.wave_load_node import WaveLoadNode
+        from .ros.wave_load_node import WaveLoadNode, _stamp, _wrench
     except ImportError:
         return None
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -417,7 +426,22 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
         node._on_current(Float64(data=_NODE_U))
         eta = _node_elevation(node.estimator.config, warmup + steps)
         times, inner = np.empty(len(eta)), np.empty(len(eta))
+        force = np.array([1.0, -2.0])
+
+        def publish_only():  # the stamp and the two publications every sample needs
+            stamp = _stamp(node.get_clock().now().nanoseconds)
+            node._pub_first.publish(_wrench(node._msg_first, stamp, node.frame_id, force))
+            node._pub_drift.publish(_wrench(node._msg_drift, stamp, node.frame_id, force))
+
+        def empty():
+            pass
+
+        per = max(1, steps // blocks)
+        floors = ([], [])
         for i, e in enumerate(eta):
+            if i >= warmup and (i - warmup) % per == 0:
+                for f, acc in zip((publish_only, empty), floors, strict=True):
+                    acc.append(_timeit(f, per))
             node.estimator.wait_for_workers()
             msg = Float64(data=float(e))
             t0 = time.perf_counter()
@@ -427,6 +451,7 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
         ready = node.last_output is not None and node.last_output.diagnostics.ready
         dt = node.estimator.config.time_step
         node.destroy_node()
+        dispatch = _executor_dispatch(context, steps)
     finally:
         rclpy.shutdown(context=context)
     timed = times[warmup:]
@@ -436,7 +461,54 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
             "max_us": float(timed.max()) * 1e6, "realtime_factor": dt / med,
             "estimator_median_us": float(np.median(inner[warmup:])) * 1e6,
             "ros_median_us": float(np.median(timed - inner[warmup:])) * 1e6,
+            "publish_floor_median_us": float(np.median(np.concatenate(floors[0]))) * 1e6,
+            "empty_median_us": float(np.median(np.concatenate(floors[1]))) * 1e6,
+            "dispatch_median_us": dispatch * 1e6,
             "ready": bool(ready)}
+
+
+def _executor_dispatch(context, messages: int, block: int = 250) -> float:
+    """Median time (s) rclpy's executor takes to hand one queued Float64 to an empty callback.
+
+    A node in ``context`` publishes ``block`` messages to its own subscription (keep all),
+    waits until they are delivered, then times each ``spin_once`` that takes one to the
+    callback; ``messages`` in all. This is what a live node's executor adds to each sample
+    before the callback runs, whatever the callback does.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile
+    from std_msgs.msg import Float64
+
+    node = rclpy.create_node("bench_dispatch", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    try:
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=block)
+        taken = [0]
+
+        def callback(_msg):
+            taken[0] += 1
+
+        node.create_subscription(Float64, "bench_dispatch", callback, qos)
+        pub = node.create_publisher(Float64, "bench_dispatch", qos)
+        executor.add_node(node)
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        out, msg = [], Float64(data=0.0)
+        for _ in range(max(1, messages // block)):
+            start = taken[0]
+            for _ in range(block):
+                pub.publish(msg)
+            time.sleep(0.05)  # delivered before the timing
+            while taken[0] < start + block and time.monotonic() < deadline + 60.0:
+                t0 = time.perf_counter()
+                executor.spin_once(timeout_sec=0.0)
+                out.append(time.perf_counter() - t0)
+        return float(np.median(out)) if out else math.nan
+    finally:
+        executor.shutdown()
+        node.destroy_node()
 
 
 def node_worker_jobs(repeats: int = 3) -> dict:
@@ -603,6 +675,10 @@ def main(args) -> int:
                   f" {c['max_us']:9.1f} {c['realtime_factor']:17.0f}"
                   f"  (estimator {c['estimator_median_us']:.1f}, messages"
                   f" {c['ros_median_us']:.1f})")
+            print(f"  rclpy floors beside it: stamp and two wrenches published"
+                  f" {c['publish_floor_median_us']:.1f} us, empty callback"
+                  f" {c['empty_median_us']:.2f} us, executor hand-over of one sample"
+                  f" {c['dispatch_median_us']:.1f} us")
         for sw in res["node"]["switch"]:
             print(f"current switch 0 -> {_NODE_U} m/s, {sw['body']} body, build {sw['worker']}:"
                   f" {sw['build_s']:.3f} s (budget {sw['budget_s']:.2f} s), largest step"
