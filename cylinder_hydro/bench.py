@@ -473,7 +473,8 @@ def _executor_dispatch(context, messages: int, block: int = 250) -> float:
     A node in ``context`` publishes ``block`` messages to its own subscription (keep all),
     waits until they are delivered, then times each ``spin_once`` that takes one to the
     callback; ``messages`` in all. This is what a live node's executor adds to each sample
-    before the callback runs, whatever the callback does.
+    before the callback runs, whatever the callback does. NaN when not every message
+    reached the callback within a minute.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -505,7 +506,9 @@ def _executor_dispatch(context, messages: int, block: int = 250) -> float:
                 t0 = time.perf_counter()
                 executor.spin_once(timeout_sec=0.0)
                 out.append(time.perf_counter() - t0)
-        return float(np.median(out)) if out else math.nan
+            if taken[0] < start + block:
+                return math.nan
+        return float(np.median(out))
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -382,6 +382,15 @@ def test_config_file_and_declarations_match_the_table(context, module, config):
         node.destroy_node()
 
 
+def test_bench_times_the_executor_hand_over_of_every_sample(context):
+    # bench's floor of a live node: the measurement is made only when every queued sample
+    # reaches the callback (NaN otherwise); how long it takes is bench's to report.
+    from cylinder_hydro.bench import _executor_dispatch
+
+    seconds = _executor_dispatch(context, 100, block=50)
+    assert math.isfinite(seconds) and 0.0 < seconds < 1.0
+
+
 def test_motion_is_advertised_for_a_free_body_only(context):
     executor = SingleThreadedExecutor(context=context)
     node = _node(context, executor)
