@@ -100,6 +100,7 @@ from .model_pool import ModelPool, model_worker
 from .model_slot import ZERO, ModelsStep, build_model, make_slot, model_kernels, step_models
 from .parameters import ESTIMATOR
 from .physics import Physics
+from .time_error import time_step_note
 from .wave_analysis import SpectralComponent
 
 _SETTLE_PERIODS = 3.0  # periods a new model runs after its ramp before it is blended in
@@ -436,6 +437,7 @@ class WaveLoadEstimator:
             config.drift_window / dt)))
         self._drift_sum = (0.0, 0.0)  # of the values held (N/m)
         self._last_force = np.zeros(2)
+        self._time_step_note: tuple[object, tuple[str, ...]] = (None, ())  # (slot, note)
 
     def step(self, elevation: float, current: float,
              received: float | None = None) -> StepOutput:
@@ -481,6 +483,7 @@ class WaveLoadEstimator:
         gate.limit_elevation(w_peak, U)
         self._n += 1
         self._check_model_current(models.key[0], n, warnings)
+        self._check_time_step(warnings)
         diagnostics = self._diagnostics(start, U, tones, models, errors, warnings)
         motion = Motion(np.array(X, float), np.array(X_dot, float)) if cfg.body == "free" \
             else None
@@ -528,6 +531,14 @@ class WaveLoadEstimator:
             return force, X, X_dot
         errors.append("force not finite (model diverged): holding the last finite force")
         return self._last_force, ZERO, ZERO
+
+    def _check_time_step(self, warnings: list[str]) -> None:
+        """Warn while the model in use loses more than 1 % of its force to the time step."""
+        active = self._pool.active
+        if self._time_step_note[0] is not active:  # worked out once per model taken into use
+            self._time_step_note = (active, () if active is None else
+                                    time_step_note(active.time_step, self.config.time_step))
+        warnings.extend(self._time_step_note[1])
 
     def _check_model_current(self, model_current: float, n: int, warnings: list[str]) -> None:
         """Warn while the output's model current (m/s) is off the filtered current."""

@@ -33,6 +33,7 @@ from .incident_filter import (
 from .model import ModelSpec, TimeDomainModel
 from .model_pool import ModelPool
 from .second_order import SecondOrderForce
+from .time_error import TimeStepError, time_step_error
 
 ZERO = np.zeros(2)  # the force and motion before any model; never written to
 ZERO.flags.writeable = False
@@ -87,6 +88,9 @@ class BuiltModel:
         The free body's coupling to ``model`` (free body), else None.
     incident : IncidentParts
         Its incident kernels and second-order force, built on ``model``.
+    time_step : TimeStepError or None
+        The time step's share of its exciting force at the tuning frequency
+        (:mod:`cylinder_hydro.time_error`); None for a model without damping zones.
     seconds : float
         Wall time of the build in the worker (s).
     """
@@ -94,6 +98,7 @@ class BuiltModel:
     model: TimeDomainModel
     coupling: DirectCoupling | None
     incident: IncidentParts
+    time_step: TimeStepError | None
     seconds: float
 
 
@@ -115,7 +120,8 @@ def build_model(config, key: tuple[float, float]) -> BuiltModel:
     model = TimeDomainModel(_spec(config, key))
     coupling = DirectCoupling(model) if config.body == "free" else None
     incident = IncidentParts(model)
-    return BuiltModel(model, coupling, incident, time.perf_counter() - start)
+    time_step = time_step_error(model) if model.spec.damping_zone > 0 else None
+    return BuiltModel(model, coupling, incident, time_step, time.perf_counter() - start)
 
 
 def _own_state(model: TimeDomainModel) -> TimeDomainModel:
@@ -165,6 +171,7 @@ class ModelSlot:
         self.start_clock = -ramp_s
         self.start_fade = START_PERIODS * 2 * math.pi / model.spec.omega_e
         self.span, self.band_top = incident.span, incident.band_top
+        self.time_step = built.time_step
         self.kernels = incident.kernels
         self._dt = model.spec.dt
         # The kernels' values each step, written in place: the forcing on the panels (the

@@ -33,6 +33,10 @@ from .frequency_domain import FrequencyDomainModel
 from .model import TimeDomainModel
 from .waves import intrinsic_frequency, wavenumber
 
+#: The time step's share of a model's exciting force (relative, sway or heave) beyond
+#: which the estimator warns while the model is in use.
+TIME_STEP_TOLERANCE = 0.01
+
 
 class TimeStepError(NamedTuple):
     """The time step's share of a model's exciting force at its tuning frequency.
@@ -114,3 +118,17 @@ def time_step_error(model: TimeDomainModel) -> TimeStepError:
                          "damping zones: the model needs damping_zone > 0")
     ratio = discrete_exciting_force(model) / harmonic_exciting_force(model)
     return TimeStepError(2 * math.pi / (spec.omega_e * spec.dt), ratio)
+
+
+def time_step_note(error: TimeStepError | None, dt: float) -> tuple[str, ...]:
+    """Return the warning for a model whose time step ``dt`` (s) costs over the tolerance.
+
+    An empty tuple for an error within :data:`TIME_STEP_TOLERANCE` or an unknown one.
+    """
+    if error is None or not np.max(error.relative) > TIME_STEP_TOLERANCE:
+        return ()
+    sway, heave = 100 * error.relative
+    return (f"time_step = {dt} s is {error.steps_per_period:.0f} steps per period of the "
+            f"model's tuning frequency: the time step alone puts its exciting force "
+            f"{sway:.1f} % (sway) and {heave:.1f} % (heave) off, a free body's motion "
+            "more; sample faster (docs/validation.md)",)

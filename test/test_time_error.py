@@ -2,7 +2,8 @@
 
 The steady periodic solution of the recursion must be what a ramped run of the same
 model settles to (an independent path: stepping and a harmonic fit), and its distance
-from the harmonic problem on the same panels must fall as dt^2 (BDF2).
+from the harmonic problem on the same panels must fall as dt^2 (BDF2). The estimator
+warns while the model in use loses more than 1 % of its force to the time step.
 """
 
 import math
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 
 from cylinder_hydro.coefficients import Case, RunSettings, diffraction_run, harmonic_fit
+from cylinder_hydro.loads import EstimatorConfig, WaveLoadEstimator
 from cylinder_hydro.model import ModelSpec, TimeDomainModel
 from cylinder_hydro.time_error import discrete_exciting_force, time_step_error
 
@@ -52,3 +54,22 @@ def test_a_model_without_zones_is_refused():
     spec = ModelSpec(omega_e=3.13, dt=0.05, damping_zone=0.0)
     with pytest.raises(ValueError, match="damping_zone"):
         time_step_error(TimeDomainModel(spec))
+
+
+def _warnings_in_use(wave_frequency: float) -> list[str]:
+    """Return the estimator's time-step warnings once its model is in use (regular wave)."""
+    config = EstimatorConfig(wave_frequency=wave_frequency)
+    with WaveLoadEstimator(config) as est:
+        for n in range(400):
+            est.wait_for_workers()
+            out = est.step(0.05 * math.cos(wave_frequency * n * config.time_step), 0.0)
+            if out.diagnostics.ready:
+                return [w for w in out.diagnostics.warnings if "time_step" in w]
+    raise AssertionError("no model in use after 400 samples")
+
+
+def test_the_estimator_warns_while_its_model_loses_over_1_percent_to_the_time_step():
+    # 20 Hz: 33 steps per period at w sqrt(R/g) = 1.2 (heave 2.3 % off), 40 at 1.0 (0.9 %).
+    (note,) = _warnings_in_use(1.2 * math.sqrt(G))
+    assert "33 steps per period" in note and "2.3 % (heave)" in note
+    assert _warnings_in_use(1.0 * math.sqrt(G)) == []
