@@ -375,11 +375,12 @@ def test_noisy_stream_force_is_near_the_causal_floor(gamma, latency):
     assert np.all(peak <= 4.0), peak  # no spikes
 
 
-def _current_step_run(latency, duration):
+def _current_step_run(latency, duration, step_at=16.0):
     """Return (times, force, linear answer) once ready, for the demo's sea and current step.
 
-    8 JONSWAP tones (Hs 0.2 m, Tp 2.5 s), the current stepping 0 -> 0.25 m/s at 16 s,
-    the demo's estimator settings; the linear answer is the demo's (offline forces).
+    8 JONSWAP tones (Hs 0.2 m, Tp 2.5 s), the current stepping 0 -> 0.25 m/s at
+    ``step_at`` (s; the demo's 16 s by default), the demo's estimator settings; the
+    linear answer is the demo's (offline forces).
     """
     from cylinder_hydro.demo import linear_answer
     from cylinder_hydro.ros.wave_source import make_signal
@@ -388,7 +389,7 @@ def _current_step_run(latency, duration):
         "kind": "jonswap", "amplitude": 0.1, "frequency": 3.0, "phase": 0.0,
         "amplitude2": 0.06, "frequency2": 3.75, "phase2": 0.0, "hs": 0.2, "tp": 2.5,
         "gamma": 3.3, "n_components": 8, "seed": 0, "current": 0.0,
-        "current_schedule": [0.0, 0.0, 16.0, 0.25], "current_interpolation": "step"})
+        "current_schedule": [0.0, 0.0, step_at, 0.25], "current_interpolation": "step"})
     t = DT * np.arange(round(duration / DT))
     eta = ws.schedule_elevation(comps, t, schedule)
     speed = np.asarray(schedule.speed(t), float)
@@ -404,20 +405,28 @@ def _current_step_run(latency, duration):
     return index * DT, np.array([o.first_order for o in ready]), linear[index]
 
 
-STEP_DURATION = 62.0  # s: the fit window (40 s) holds only the new sea from 56 s
+STEP_AFTER = 46.0  # s: the fit window (40 s) holds only the new sea over the last 6 s
 #: nrms of the force against the linear answer over the last 6 s, at most (9.9 % in sway
-#: and 9.3 % in heave measured; 24 % and 15 % 22-28 s after the step).
+#: and 9.3 % in heave measured for the step at 16 s; 24 % and 15 % 22-28 s after it).
 STEP_RECOVERED = 0.10
+_LATE_STEP = pytest.mark.xfail(
+    reason="the step at 50 s, the fit window full of the old sea: up to 1.53 times the "
+           "sway amplitude (limit 1.5), 10.4 % / 9.9 % after recovery (docs/irregular.md)",
+    strict=True, raises=AssertionError)
 
 
-def test_forecast_after_a_change_of_sea_is_bounded_and_recovers():
+@pytest.mark.parametrize("step_at", [16.0, pytest.param(50.0, marks=[pytest.mark.slow,
+                                                                     _LATE_STEP])])
+def test_forecast_after_a_change_of_sea_is_bounded_and_recovers(step_at):
     # At latency 0 the forecast fitted on the sea before the current step is used after
     # it, while every encounter frequency shifts by 4-7 %: bounded all the same, and
-    # back to the linear answer once the fit window holds the new sea.
-    t, force, linear = _current_step_run(0.0, STEP_DURATION)
+    # back to the linear answer once the fit window holds the new sea. The demo steps at
+    # 16 s, when the fit window holds 16 s of the old sea; at 50 s it is full of it.
+    duration = step_at + STEP_AFTER
+    t, force, linear = _current_step_run(0.0, duration, step_at)
     amplitude = np.max(np.abs(linear), axis=0)
     assert np.all(np.max(np.abs(force), axis=0) <= 1.5 * amplitude)
-    late = t >= STEP_DURATION - 6.0
+    late = t >= duration - 6.0
     assert np.sum(late) >= round(5.0 / DT)
     e = force[late] - linear[late]
     nrms = np.sqrt(np.mean(e**2, axis=0)) / np.std(linear[late], axis=0)

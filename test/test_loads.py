@@ -301,8 +301,9 @@ def _slow_sway(t, x, w):
 @pytest.mark.parametrize('fn', [
     pytest.param(0.0, marks=pytest.mark.xfail(
         strict=True, raises=AssertionError,
-        reason='measured: heave 0.77 % off the RAO (limit 0.5 %) with the band-limited'
-               ' elevation forecast at latency 0')),
+        reason='measured: heave 0.51 % off the RAO (limit 0.5 %) at T / 50, 0.47 % at a'
+               ' latency of 5 s (nothing forecast), 0.09 % at T / 100: the time step\'s'
+               ' (docs/irregular.md)')),
     0.07,
 ])
 def test_free_body_motion_matches_the_rao(fn):
@@ -335,7 +336,7 @@ def test_free_body_motion_matches_the_rao(fn):
     _, v_hat = harmonic_fit(t[chosen], v[chosen], w)
     ratio = x_hat / (amplitude * np.exp(1j * phase)) / rao
     # U = 0 within 0.5 % (the steady centring's stiffness is 1.4 % of M w^2: the sway
-    # 0.22 % off measured, 0.49 % at Fn = 0.07); in current the
+    # 0.43 % off measured, 0.49 % at Fn = 0.07); in current the
     # heave's 1.7 % is eq. (12)'s fitted coefficients' (docs/irregular.md).
     np.testing.assert_array_less(np.abs(np.abs(ratio) - 1.0), 0.005 if fn == 0.0 else 0.02)
     np.testing.assert_array_less(np.abs(np.angle(ratio)), 0.01 if fn == 0.0 else 0.02)
