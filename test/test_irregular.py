@@ -191,8 +191,10 @@ def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
         request.applymarker(pytest.mark.xfail(
             reason="BEM discretisation above w sqrt(R/g) = 1.5: heave 2.4-3.0 %", strict=False))
     if peak == 1.2 and latency_periods == 0.0:
-        # The forecast of the shortest waves, about 4 s ahead at a 1.7 s peak period, with
-        # the ridge's floor: 11.8-15.2 % (Fx) and 9.3-11.9 % (Fz) measured (docs/irregular.md).
+        # The forecast's first second, 0.46-0.80 of a peak period here, at the ridge's
+        # floor: 11.8-15.2 % (Fx) and 9.3-11.9 % (Fz) measured. A floor low enough for it
+        # (10^-7: 6.2 % / 5.4 %, gamma 1, seed 2) leaves the forecast after a change of sea
+        # unbounded (docs/irregular.md, "What limits the forecast at the highest peak").
         request.applymarker(pytest.mark.xfail(
             reason="forecast at the highest peak: sway 11.8-15.2 % at latency 0",
             strict=True, raises=AssertionError))
