@@ -186,11 +186,13 @@ def test_slowly_changing_regular_wave_is_followed_without_spikes(kind):
 @pytest.mark.parametrize("latency_periods", [0.0, 1.0])
 def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
     if peak == 1.2 and latency_periods == 1.0:
-        # The sea reaches w sqrt(R/g) = 2.1, beyond the range the BEM is validated in at
-        # the default resolution (0.4-1.5, docs/validation.md): 2.4-3.0 % in heave
-        # measured against the reference, the model's own error, not the filter's.
+        # The model's own error, not the filter's: 2.4-3.0 % in heave measured against the
+        # reference. At 20 Hz the peak (Tp 1.7 s) has 33 steps per period, and the time
+        # step alone puts the heave exciting force 2.3 % off there, 3.9 % at w sqrt(R/g)
+        # = 1.4 (cylinder_hydro.time_error, docs/validation.md "The node's time step").
         request.applymarker(pytest.mark.xfail(
-            reason="BEM discretisation above w sqrt(R/g) = 1.5: heave 2.4-3.0 %", strict=False))
+            reason="the time step at 33 steps per period of the peak: heave 2.4-3.0 %",
+            strict=False, raises=AssertionError))
     if peak == 1.2 and latency_periods == 0.0:
         # The forecast's first second, 0.46-0.80 of a peak period here, at the ridge's
         # floor: 11.8-15.2 % (Fx) and 9.3-11.9 % (Fz) measured. A floor low enough for it
