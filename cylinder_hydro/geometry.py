@@ -156,17 +156,76 @@ class GridSpec:
         )
 
 
-def _graded(length: float, far: float, near: float, growth: float) -> np.ndarray:
-    """Node distances from 0 to ``length``: sizes grow from ``near`` to ``far``."""
+#: Largest ratio of neighbouring free-surface panel sizes in a damping zone of coarser
+#: panels (:class:`ZoneLayout`): the waves of the tuning frequency that enter the zone
+#: are not yet damped where the panels start to grow, and a slow growth does not reflect
+#: them (docs/free_surface.md).
+ZONE_GROWTH = 1.03
+
+
+@dataclass(frozen=True)
+class ZoneLayout:
+    """Damping zones laid beyond the undamped free surface, in panels that grow coarser.
+
+    Attributes
+    ----------
+    undamped : float
+        Length of the free surface next to the hull, in wavelengths of each side's wave
+        (``wavelength_up``, ``wavelength_down`` of :func:`build_grid`).
+    lengths : (float, float)
+        Lengths (m) of the upstream and downstream zones, beyond the undamped part.
+    spacing : float
+        Far panel size in the zones over the far size of the undamped part (>= 1),
+        reached at the growth :data:`ZONE_GROWTH` per panel.
+    """
+
+    undamped: float
+    lengths: tuple[float, float]
+    spacing: float
+
+    def __post_init__(self):
+        if not (np.isfinite(self.undamped) and self.undamped >= 0):
+            raise ValueError(f"undamped must be finite and at least 0, not {self.undamped}")
+        if not all(np.isfinite(v) and v > 0 for v in self.lengths):
+            raise ValueError(f"zone lengths must be positive and finite, not {self.lengths}")
+        if not (np.isfinite(self.spacing) and self.spacing >= 1):
+            raise ValueError(f"spacing must be finite and at least 1, not {self.spacing}")
+
+
+def _sizes(length: float, far: float, first: float, growth: float) -> list[float]:
+    """Panel sizes from ``first`` growing by ``growth`` up to ``far`` until they reach ``length``."""
     sizes = []
-    h = near
+    h = first
     while sum(sizes) < length:
         sizes.append(h)
         h = min(far, h * growth)
-    sizes = np.array(sizes)
+    return sizes
+
+
+def _graded(length: float, far: float, near: float, growth: float) -> np.ndarray:
+    """Node distances from 0 to ``length``: sizes grow from ``near`` to ``far``."""
+    sizes = np.array(_sizes(length, far, near, growth))
     # Scale the sizes so they fill the length exactly; the scale is close to 1.
     sizes *= length / sizes.sum()
     return np.concatenate([[0.0], np.cumsum(sizes)])
+
+
+def _side(length: float, far: float, near: float, growth: float, zone: float,
+          zone_far: float) -> np.ndarray:
+    """Node distances of one free-surface side: ``length`` graded, then a zone of ``zone`` m.
+
+    The zone's sizes grow from ``far`` (from ``near`` where ``length`` is 0, the zone
+    reaching the hull) by :data:`ZONE_GROWTH` up to ``zone_far``.
+    """
+    if length <= 0:
+        inner, first = np.zeros(1), near
+    else:
+        inner, first = _graded(length, far, near, growth), far * ZONE_GROWTH
+    if zone <= 0:
+        return inner
+    sizes = np.array(_sizes(zone, zone_far, first, ZONE_GROWTH))
+    sizes *= zone / sizes.sum()
+    return np.concatenate([inner, inner[-1] + np.cumsum(sizes)])
 
 
 @dataclass(frozen=True)
@@ -225,9 +284,14 @@ class Grid:
 
 
 def build_grid(
-    hull: Hull, spec: GridSpec, wavelength_up: float, wavelength_down: float
+    hull: Hull, spec: GridSpec, wavelength_up: float, wavelength_down: float,
+    zones: ZoneLayout | None = None,
 ) -> Grid:
-    """Panel the domain for the given longest wavelengths (m) up- and downstream."""
+    """Panel the domain for the given longest wavelengths (m) up- and downstream.
+
+    Each free-surface side is ``spec.domain_wavelengths`` of its wavelength long, or with
+    ``zones`` its undamped part followed by its zone, whose panels grow coarser.
+    """
     c = hull.half_beam
     # The upstream waves are the shorter ones; taking the shorter side for the
     # spacing keeps the grids for +U and -U mirror images of each other.
@@ -236,14 +300,17 @@ def build_grid(
     if spec.waterline_ratio > 0:
         hull_panel = 2.0 * np.arccos(hull.centre_z / hull.radius) * hull.radius / spec.n_hull
         near = min(near, spec.waterline_ratio * hull_panel)
-    length_up = spec.domain_wavelengths * wavelength_up
-    length_down = spec.domain_wavelengths * wavelength_down
+    inner = spec.domain_wavelengths if zones is None else zones.undamped
+    zone_lengths, zone_far = (0.0, 0.0), h
+    if zones is not None:
+        zone_lengths, zone_far = zones.lengths, zones.spacing * h
     depth = max(spec.depth_wavelengths * max(wavelength_up, wavelength_down),
                 spec.min_depth * hull.radius)
 
-    s_up = _graded(length_up, h, near, spec.growth)
-    s_down = _graded(length_down, h, near, spec.growth)
-    x_left, x_right = -c - length_up, c + length_down
+    s_up = _side(inner * wavelength_up, h, near, spec.growth, zone_lengths[0], zone_far)
+    s_down = _side(inner * wavelength_down, h, near, spec.growth, zone_lengths[1], zone_far)
+    x_left = -c - (inner * wavelength_up + zone_lengths[0])
+    x_right = c + (inner * wavelength_down + zone_lengths[1])
     n_vert = max(2, int(np.ceil(depth / (spec.vertical_spacing * h))))
 
     pieces = {

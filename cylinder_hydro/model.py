@@ -14,7 +14,7 @@ import numpy as np
 
 from .conditions import beach_damping, boundary_operators
 from .forces import HullPressure
-from .geometry import GridSpec, Hull, build_grid
+from .geometry import GridSpec, Hull, ZoneLayout, build_grid
 from .influence import influence_matrices
 from .physics import WATER, Physics
 from .steady_flow import make_steady_flow
@@ -71,10 +71,18 @@ class ModelSpec:
         Density (kg/m^3) and gravity (m/s^2); with ``hull``, `physics`.
     damping_zone : float
         Length of the damping zones at both ends of the free surface, in wavelengths
-        of each side's wave at the tuning frequency (beyond the paper; 0 = none, the
-        paper's method), at most ``grid.domain_wavelengths``; see
+        of each side's wave at ``zone_frequency`` times the tuning frequency (beyond the
+        paper; 0 = none, the paper's method), at most ``grid.domain_wavelengths``; see
         :mod:`cylinder_hydro.conditions`. For waves of other frequencies than the
         tuning one, which the absorbing conditions would partly reflect.
+    zone_frequency : float
+        Frequency of the longest wave the damping zones are sized for, over the tuning
+        frequency, in (0, 1]. At 1 the zones are the outer ``damping_zone`` of the
+        ``grid.domain_wavelengths`` tuning wavelengths of each side. Below 1 each side is
+        ``grid.domain_wavelengths - damping_zone`` tuning wavelengths undamped, then a
+        zone of ``damping_zone`` wavelengths of the longer wave, whose panels grow to
+        that wave's spacing (:class:`~cylinder_hydro.geometry.ZoneLayout`): a model tuned
+        to the peak of a sea absorbs the sea's longer waves too (docs/free_surface.md).
     """
 
     hull: Hull = WATER.hull
@@ -88,6 +96,7 @@ class ModelSpec:
     rho: float = WATER.rho
     g: float = WATER.g
     damping_zone: float = 0.0
+    zone_frequency: float = 1.0
 
     def __post_init__(self):
         if self.fs_condition not in FS_CONDITIONS:
@@ -102,6 +111,8 @@ class ModelSpec:
         if not np.isfinite(self.current):
             raise ValueError(f"current must be finite, not {self.current}")
         check_damping_zone(self.damping_zone, self.grid)
+        if not (isinstance(self.zone_frequency, int | float) and 0.0 < self.zone_frequency <= 1.0):
+            raise ValueError(f"zone_frequency must lie in (0, 1], got {self.zone_frequency!r}")
         check_tau(self.omega_e, self.current, self.g)
         t = self.current * self.omega_e / self.g
         if self.fs_condition == "nk" and t >= NK_TAU_LIMIT:
@@ -131,7 +142,9 @@ class TimeDomainModel:
     def __init__(self, spec: ModelSpec, step_path: str = "folded"):
         self.spec = spec
         k_up, k_down = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
-        self.grid = build_grid(spec.hull, spec.grid, 2 * np.pi / k_up, 2 * np.pi / k_down)
+        zones, layout = _zones(spec, k_up, k_down)
+        self.grid = build_grid(spec.hull, spec.grid, 2 * np.pi / k_up, 2 * np.pi / k_down,
+                               layout)
         self.flow = make_steady_flow(spec.hull, spec.current, spec.fs_condition)
         D, E = influence_matrices(self.grid)
         # Kept for the steady problems solved on the same grid (the mean second-order
@@ -141,8 +154,7 @@ class TimeDomainModel:
             spec.omega_e, spec.current, spec.g, spec.fs_condition, spec.upstream_absorbing
         )
         damping = None
-        if spec.damping_zone > 0:
-            zones = (spec.damping_zone * 2 * np.pi / k_up, spec.damping_zone * 2 * np.pi / k_down)
+        if zones is not None:
             damping = beach_damping(self.grid, zones, BEACH_STRENGTH * spec.omega_e)
         self.operators = boundary_operators(
             self.grid, self.flow, spec.fs_condition, speeds, spec.omega_e, spec.dt, spec.scheme,
@@ -246,6 +258,26 @@ class TimeDomainModel:
         p = np.zeros(self._pressure_op.shape[0])
         sparse_matvec_add(self._pressure_op, st.state(), p)
         return p
+
+
+def _zones(spec: ModelSpec, k_up: float, k_down: float):
+    """Return the zones' (upstream, downstream) lengths (m) or None, and their grid layout.
+
+    k_up, k_down are the outgoing wave numbers (rad/m) at the tuning frequency; the zones
+    are ``damping_zone`` wavelengths at ``zone_frequency`` times it. The layout is None
+    (the plain grid) at a zone frequency of 1.
+    """
+    if spec.damping_zone <= 0:
+        return None, None
+    r = spec.zone_frequency
+    kz_up, kz_down = (k_up, k_down) if r == 1.0 else outgoing_wavenumbers(
+        r * spec.omega_e, spec.current, spec.g)
+    zones = (spec.damping_zone * 2 * np.pi / kz_up, spec.damping_zone * 2 * np.pi / kz_down)
+    if r == 1.0:
+        return zones, None
+    # The far spacing is set by the shorter (upstream) side's wave, so is the zones'.
+    spacing = max(k_up, k_down) / max(kz_up, kz_down)
+    return zones, ZoneLayout(spec.grid.domain_wavelengths - spec.damping_zone, zones, spacing)
 
 
 def _as_slice(idx: np.ndarray) -> np.ndarray | slice:

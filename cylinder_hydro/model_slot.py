@@ -82,10 +82,18 @@ class BuiltModel:
     seconds: float
 
 
+#: Frequency of the longest wave the node's damping zones are sized for, over the tuning
+#: frequency (ModelSpec.zone_frequency): the identified peak the model is tuned to wanders
+#: by up to 30 % above a sea's peak, and the sea's force reaches down to 0.7 of its peak,
+#: so waves down to about 0.55 of the tuning frequency must leave (docs/free_surface.md).
+ZONE_FREQUENCY = 0.6
+
+
 def _spec(config, key: tuple[float, float]) -> ModelSpec:
     return ModelSpec(
         **config.physics.fields(), current=key[0], omega_e=key[1], dt=config.time_step,
         fs_condition=config.fs_condition, grid=config.grid, damping_zone=config.damping_zone,
+        zone_frequency=ZONE_FREQUENCY,
     )
 
 

@@ -15,16 +15,20 @@ from reference.frequency_domain import solve
 
 from cylinder_hydro.coefficients import Case, solve_case
 from cylinder_hydro.conditions import beach_damping
-from cylinder_hydro.model import TimeDomainModel
+from cylinder_hydro.geometry import ZONE_GROWTH, build_grid
+from cylinder_hydro.model import ModelSpec, TimeDomainModel
+from cylinder_hydro.model_slot import ZONE_FREQUENCY
+from cylinder_hydro.waves import outgoing_wavenumbers
 
 R, RHO, G = 1.0, 1025.0, 9.81
 ZONE = 2.5  # wavelengths, EstimatorConfig's default
 
 
 def _detuned(omega, fn, zone):
+    """The node's model (its zones sized for waves down to ZONE_FREQUENCY of the tuning one)."""
     case = Case.nondimensional(omega, fn)
     spec = replace(case.model_spec(), omega_e=Case.nondimensional(1.0, fn).omega_e,
-                   damping_zone=zone)
+                   damping_zone=zone, zone_frequency=ZONE_FREQUENCY)
     return solve_case(case, TimeDomainModel(spec))
 
 
@@ -61,6 +65,41 @@ def test_beach_damping_rises_quadratically_to_the_ends():
               2.0 * ((x[ends[1]] - right + 6.0) / 6.0) ** 2]
     np.testing.assert_allclose(nu[ends], expect, rtol=1e-12)
     assert nu.max() <= 2.0
+
+
+def test_zones_for_a_longer_wave_lie_beyond_the_undamped_surface_in_coarser_panels():
+    U, w, r = 0.3, 3.0, ZONE_FREQUENCY
+    spec = ModelSpec(current=U, omega_e=w, damping_zone=2.5, zone_frequency=r)
+    grid = TimeDomainModel(spec).grid
+    lam = [2 * np.pi / k for k in outgoing_wavenumbers(w, U, G)]
+    lam_zone = [2 * np.pi / k for k in outgoing_wavenumbers(r * w, U, G)]
+    c = spec.hull.half_beam
+    undamped = spec.grid.domain_wavelengths - spec.damping_zone
+    ends = [-c - (undamped * lam[0] + 2.5 * lam_zone[0]), c + undamped * lam[1] + 2.5 * lam_zone[1]]
+    x = grid.start[:, 0]
+    np.testing.assert_allclose([x.min(), x.max()], ends, rtol=1e-12)
+    # The plain grid's far spacing holds out to the undamped surface's end; beyond, the
+    # panels grow by ZONE_GROWTH at most, up to the zone wave's spacing.
+    plain = build_grid(spec.hull, spec.grid, *lam)
+    h = np.max(plain.lengths[plain.free_surface])
+    for name, end in (("fs_up", -c - undamped * lam[0]), ("fs_down", c + undamped * lam[1])):
+        idx = grid.index(name)
+        sizes = grid.lengths[idx][::-1] if name == "fs_up" else grid.lengths[idx]
+        mid = grid.midpoints[idx, 0][::-1] if name == "fs_up" else grid.midpoints[idx, 0]
+        inner = np.abs(mid) < abs(end)
+        assert np.max(sizes[inner]) <= h * (1 + 1e-9)
+        zone = sizes[~inner]
+        assert np.all(zone[1:] / zone[:-1] <= ZONE_GROWTH * (1 + 1e-3))
+        assert np.max(zone) == pytest.approx(h * lam_zone[0] / lam[0], rel=0.02)
+    # Without a longer zone wave the grid is the plain one.
+    same = TimeDomainModel(ModelSpec(current=U, omega_e=w, damping_zone=2.5)).grid
+    np.testing.assert_array_equal(same.start, plain.start)
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.5, 1.5, float("nan"), "0.6"])
+def test_a_zone_frequency_outside_zero_to_one_is_refused(bad):
+    with pytest.raises(ValueError, match="zone_frequency"):
+        ModelSpec(damping_zone=2.5, zone_frequency=bad)
 
 
 def test_a_longer_wave_than_the_tuning_one_leaves_through_the_zones():
