@@ -193,7 +193,7 @@ class ZoneLayout:
 
 
 def _sizes(length: float, far: float, first: float, growth: float) -> list[float]:
-    """Panel sizes from ``first`` growing by ``growth`` up to ``far`` until they reach ``length``."""
+    """Panel sizes (m) from ``first`` growing by ``growth`` up to ``far``, to fill ``length``."""
     sizes = []
     h = first
     while sum(sizes) < length:

@@ -1,6 +1,7 @@
 """Damping zones (beyond the paper): waves of other frequencies than the tuning one leave.
 
-A model tuned to w0 sqrt(R/g) = 1 is run at other frequencies (its step fixed by the
+A model tuned to w0 sqrt(R/g) = 1, with the node's zones (sized for waves down to
+ZONE_FREQUENCY of the tuning one), is run at other frequencies (its step fixed by the
 case, as in the node, where the sample rate fixes it); its added mass, damping and
 exciting force are compared with the independent multipole reference at U = 0, and with
 a model tuned to the case's own frequency at Fn = 0.07.  The same runs without zones
@@ -25,7 +26,7 @@ ZONE = 2.5  # wavelengths, EstimatorConfig's default
 
 
 def _detuned(omega, fn, zone):
-    """The node's model (its zones sized for waves down to ZONE_FREQUENCY of the tuning one)."""
+    """Solve ``omega`` with the node's model tuned to 1 (zones for ZONE_FREQUENCY of it)."""
     case = Case.nondimensional(omega, fn)
     spec = replace(case.model_spec(), omega_e=Case.nondimensional(1.0, fn).omega_e,
                    damping_zone=zone, zone_frequency=ZONE_FREQUENCY)
@@ -75,7 +76,8 @@ def test_zones_for_a_longer_wave_lie_beyond_the_undamped_surface_in_coarser_pane
     lam_zone = [2 * np.pi / k for k in outgoing_wavenumbers(r * w, U, G)]
     c = spec.hull.half_beam
     undamped = spec.grid.domain_wavelengths - spec.damping_zone
-    ends = [-c - (undamped * lam[0] + 2.5 * lam_zone[0]), c + undamped * lam[1] + 2.5 * lam_zone[1]]
+    ends = [-c - (undamped * lam[0] + 2.5 * lam_zone[0]),
+            c + undamped * lam[1] + 2.5 * lam_zone[1]]
     x = grid.start[:, 0]
     np.testing.assert_allclose([x.min(), x.max()], ends, rtol=1e-12)
     # The plain grid's far spacing holds out to the undamped surface's end; beyond, the
@@ -117,12 +119,11 @@ def test_zones_keep_detuned_runs_within_3_percent_at_zero_current(omega):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("omega", [
-    pytest.param(0.6, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-        "measured 4.1 % (30 % without zones): w_e 0.57 of the tuning frequency, the "
-        "zone of 2.5 tuning wavelengths is 1.1 of this wave's (docs/free_surface.md)"))),
-    0.7, 0.8, 1.0, 1.25,
-])
+@pytest.mark.parametrize("omega", [0.6, 0.7, 0.8, 1.0, 1.25])
 def test_zones_keep_detuned_runs_within_3_percent_with_current(omega):
+    # Measured 1.32 % at 0.6 (w_e 0.58 of the tuning frequency; 4.12 % with zones of 2.5
+    # tuning wavelengths, 29.9 % without zones). At 1.0 the 0.59 % is the reference's: the
+    # case's own model has zones of 2.5 of its wavelengths, which in current reflect about
+    # 0.5 % more than longer ones (docs/free_surface.md).
     tuned = solve_case(Case.nondimensional(omega, 0.07))
     assert _error(_detuned(omega, 0.07, ZONE), tuned) < 0.03

@@ -272,15 +272,16 @@ def test_irregular_sea_mean_drift_is_the_sum_over_components(body):
 def test_irregular_sea_in_current_matches_offline_exciting_forces(latency, request):
     # Fn = 0.1: the same sea seen at encounter frequencies, against the superposition of
     # offline diffraction runs (one model per frequency) at 16 encounter frequencies
-    # (31 change the scores by 0.07 % at most). Measured: 7.6 % (Fx) and 8.2 % (Fz) at
+    # (31 change the scores by 0.07 % at most). Measured: 7.8 % (Fx) and 8.4 % (Fz) at
     # latency 0, the forecast's ridge floor as at U = 0 (7.6-7.8 %, docs/irregular.md);
-    # at one peak period 1.4 % and 2.2 %, the model's own error (one model tuned to the
-    # identified peak, five tunings in the scored 56 s, against one offline model
-    # per frequency, each at 50 steps a period).
+    # at one peak period 1.4 % and 2.1 %. The kernels reach 9.2 s ahead in this current,
+    # so one peak period still forecasts 7 s: at a latency of 10 s, nothing forecast,
+    # 1.4 % and 1.6 %, the model's (five tunings, 2.3-3.9 rad/s, step 0.05 s) against
+    # offline models at 50 steps a period.
     if latency > 0.0:
         request.applymarker(pytest.mark.xfail(
-            reason="measured 1.4 % / 2.2 % at one peak period (limit 2 %)", strict=True,
-            raises=AssertionError))
+            reason="measured 1.4 % / 2.1 % at one peak period (limit 2 %): the forecast of "
+            "the kernels' 7 s beyond it", strict=True, raises=AssertionError))
     U = 0.1 * math.sqrt(G)
     comps, _ = _sea(2.24, 3.3, 1, 100.0)
     t_all = DT * np.arange(round(100.0 / DT))
