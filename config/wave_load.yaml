@@ -21,7 +21,7 @@ wave_load_node:
     identification_window: 20.0   # s
     identification_interval: 1.0  # s between refits of the regular-wave identification
     max_components: 1             # 1: regular wave; more: tones of an irregular sea
-    damping_zone: 2.5             # wavelengths of the tuning frequency at each end; 0 = none
+    damping_zone: 2.5             # wavelengths of the wave at 0.6 of the tuning frequency at each end; 0 = none
     frequency_tolerance: 0.05     # relative change of the peak frequency that retunes
     max_current_jump: 0.5         # m/s; a larger change is taken once it lasts 1 s
     latency: 0.0                  # s the outputs lag the stream (estimate for an earlier sample); 0 = forecast

@@ -182,10 +182,11 @@ class EstimatorConfig:
         ``identification_window`` the fit averages over (docs/benchmarks.md, "node").
     damping_zone : float
         Length of the damping zones at both ends of the free surface, in wavelengths
-        of the tuning (peak) frequency (0: none, the paper's absorbing conditions
+        of the wave at 0.6 of the tuning (peak) frequency, beyond the undamped 3 -
+        ``damping_zone`` tuning wavelengths (0: none, the paper's absorbing conditions
         alone); beyond the paper, so that waves of other frequencies than the tuning
         one leave the domain (:class:`~cylinder_hydro.model.ModelSpec`,
-        docs/free_surface.md).
+        ``model_slot.ZONE_FREQUENCY``, docs/free_surface.md).
     latency : float
         Time (s) the output lags the stream: the output after sample n is the
         estimate for sample n - round(latency / time_step), with that sample's time.

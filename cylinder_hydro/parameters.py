@@ -153,8 +153,9 @@ ESTIMATOR = _table(
     _float("identification_interval", 1.0, 1e-4, 1e4, "s",
            "time between two refits of the regular-wave identification, at most the window"),
     _float("damping_zone", 2.5, 0.0, 3.0, "",
-           "damping zones at both ends of the free surface, in wavelengths of the tuning"
-           " frequency (0 = none)"),
+           "damping zones at both ends of the free surface, in wavelengths of the wave at"
+           " 0.6 of the tuning frequency, beyond 3 - damping_zone tuning wavelengths"
+           " (0 = none)"),
     _float("latency", 0.0, 0.0, 30.0, "s",
            "lag of the outputs: the wrench after sample n is the estimate for sample"
            " n - round(latency / time_step), stamped with its time; 0 = forecast"),
