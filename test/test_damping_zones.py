@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 from reference.frequency_domain import solve
 
-from cylinder_hydro.coefficients import Case, solve_case
+from cylinder_hydro.coefficients import Case, harmonic_fit, ramp, solve_case
 from cylinder_hydro.conditions import beach_damping
+from cylinder_hydro.figures import offline_exciting_forces
 from cylinder_hydro.geometry import ZONE_GROWTH, build_grid
 from cylinder_hydro.model import ModelSpec, TimeDomainModel
 from cylinder_hydro.model_slot import ZONE_FREQUENCY
-from cylinder_hydro.waves import outgoing_wavenumbers
+from cylinder_hydro.waves import IncidentWave, intrinsic_frequency, outgoing_wavenumbers
 
 R, RHO, G = 1.0, 1025.0, 9.81
 ZONE = 2.5  # wavelengths, EstimatorConfig's default
@@ -127,3 +128,47 @@ def test_zones_keep_detuned_runs_within_3_percent_with_current(omega):
     # 0.5 % more than longer ones (docs/free_surface.md).
     tuned = solve_case(Case.nondimensional(omega, 0.07))
     assert _error(_detuned(omega, 0.07, ZONE), tuned) < 0.03
+
+
+def _exciting_force(model, omega_e):
+    """Exciting force [sway, heave] (N/m per m) of ``model`` in a regular wave of omega_e.
+
+    Stepped at the model's own step (the node's sample period) for 25 periods or 40 s,
+    ramped over two periods, fitted on the last three.
+    """
+    spec = model.spec
+    w0 = float(intrinsic_frequency(np.array([omega_e]), spec.current, G)[0])
+    wave = IncidentWave.regular(1.0, w0, spec.current, G, spec.fs_condition)
+    period = 2 * np.pi / omega_e
+    t = spec.dt * np.arange(1, round(max(40.0, 25 * period) / spec.dt) + 1)
+    r, _ = ramp(t, 2 * period)
+    F = np.empty((len(t), 2))
+    forcing = np.zeros(model.grid.size)
+    for i in range(len(t)):
+        forcing[:] = 0.0
+        model.incident_forcing(wave, t[i], r[i], forcing)
+        F[i] = model.pressure.integrate(model.step(forcing) + model.incident_pressure(wave, t[i]))
+    last = round(3 * period / spec.dt)
+    return harmonic_fit(t[-last:], F[-last:], omega_e)[1]
+
+
+@pytest.mark.slow
+def test_a_model_tuned_above_a_seas_peak_absorbs_the_seas_longer_waves():
+    # test_irregular's sea in current (Fn 0.1): its encounter peak is 3.06 rad/s, its force
+    # comes from 2.2-4.9 rad/s, and the identified peak the node tunes to reaches 3.91.
+    # Tuned there, at the node's step, against offline runs at each frequency. Measured
+    # (sway / heave): 1.05 / 1.34 %, 0.91 / 0.72 %, 0.91 / 0.57 % at 1.9, 2.2, 2.5 rad/s
+    # with the node's zones; 18.7 / 19.9 %, 8.7 / 9.9 %, 1.6 / 2.7 % with zones of 2.5
+    # tuning wavelengths (docs/irregular.md has the whole band).
+    U, tuning, omegas = 0.1 * np.sqrt(G), 3.912, [1.9, 2.2, 2.5]
+    offline = offline_exciting_forces(omegas, U)
+    spec = ModelSpec(current=U, omega_e=tuning, dt=0.05, damping_zone=ZONE,
+                     zone_frequency=ZONE_FREQUENCY)
+    plain = replace(spec, zone_frequency=1.0)
+    for j, w in enumerate(omegas):
+        ref = offline[:, j]
+        node = np.abs(_exciting_force(TimeDomainModel(spec), w) - ref) / np.abs(ref)
+        assert np.all(node < 0.015), (w, node)
+        if w < 2.4:  # the control: zones of 2.5 tuning wavelengths reflect these waves
+            short = np.abs(_exciting_force(TimeDomainModel(plain), w) - ref) / np.abs(ref)
+            assert np.all(short > 0.05), (w, short)
