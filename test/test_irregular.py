@@ -305,8 +305,8 @@ def test_irregular_sea_free_body_in_current_matches_offline_raos():
     # eq. (12)'s RAOs from offline solve_case (A, B and exciting force of one model per
     # encounter frequency), on 31 frequencies across the sea and 11 more between them
     # across the heave resonance (on 16 alone the interpolation there is 6.5 % off).
-    # Sway scored above 0.3 of the peak, as at U = 0. Measured: 1.0 % (sway), 1.6 %
-    # (heave), max/rms 2.7; at latency 0, 10.7 % and 9.5 % (docs/irregular.md).
+    # Sway scored above 0.3 of the peak, as at U = 0. Measured: 1.5 % (sway), 1.7 %
+    # (heave), max/rms 3.3 / 3.1; at latency 0, 8.8 % and 7.3 % (docs/irregular.md).
     from cylinder_hydro.coefficients import Case, solve_case
     from cylinder_hydro.model import TimeDomainModel
     from cylinder_hydro.motions import EquationsOfMotion
