@@ -273,7 +273,7 @@ def test_irregular_sea_in_current_matches_offline_exciting_forces(latency, reque
     # Fn = 0.1: the same sea seen at encounter frequencies, against the superposition of
     # offline diffraction runs (one model per frequency) at 16 encounter frequencies
     # (31 change the scores by 0.07 % at most). Measured: 7.8 % (Fx) and 8.4 % (Fz) at
-    # latency 0, the forecast's ridge floor as at U = 0 (7.6-7.8 %, docs/irregular.md);
+    # latency 0, the forecast's ridge floor as at U = 0 (7.5-7.7 %, docs/irregular.md);
     # at one peak period 1.4 % and 2.1 %. The kernels reach 9.2 s ahead in this current,
     # so one peak period still forecasts 7 s: at a latency of 10 s, nothing forecast,
     # 1.4 % and 1.6 %, the model's (five tunings, 2.3-3.9 rad/s, step 0.05 s) against
