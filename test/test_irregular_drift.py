@@ -83,7 +83,8 @@ def test_tones_average_every_cross_product_out_over_the_window():
 def offline_drift(fn: float, body: str) -> tuple[np.ndarray, np.ndarray]:
     """Intrinsic frequencies (rad/s) and the offline mean drift [Fx, Fz] per a^2 there."""
     w0 = GRID[body] * WP
-    mean = [drift_run(drift_case(float(w * math.sqrt(R / G)), fn), free=body == "free")
+    free = body == "free"  # a free run also lasts drift.FREE_BUILD_UP periods more
+    mean = [drift_run(drift_case(float(w * math.sqrt(R / G)), fn, free=free), free=free)
             .mean_force for w in w0]
     return w0, np.array(mean)
 
