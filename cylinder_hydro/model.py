@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from .conditions import beach_damping, boundary_operators
 from .forces import HullPressure
@@ -168,6 +169,7 @@ class TimeDomainModel:
         self._pressure_op = self.pressure.state_operator(
             self.operators.dt1, self.operators.levels, self.grid.size
         )
+        self._force_op = self.pressure.force_rows(self._pressure_op)  # (2, 2 L N)
         self._phasors = None  # (hull, free-surface) PointPhasors, built on first use
         self._wave_cache = (None, None, None)  # (IncidentWave, t, its values), one attribute
 
@@ -175,6 +177,14 @@ class TimeDomainModel:
     def time(self) -> float:
         """Time (s) of the newest level."""
         return self.stepper.index * self.spec.dt
+
+    @property
+    def pressure_operator(self) -> sp.csr_matrix:
+        """Hull pressure (Pa) as one sparse matrix on the stepper's state.
+
+        :meth:`~cylinder_hydro.forces.HullPressure.state_operator` of the model's levels.
+        """
+        return self._pressure_op
 
     def body_forcing(self, X: np.ndarray, X_dot: np.ndarray, out: np.ndarray) -> None:
         """Add the body condition dX/dt . n - X . m (m/s) of motion X (m) to ``out``."""
@@ -258,6 +268,17 @@ class TimeDomainModel:
         p = np.zeros(self._pressure_op.shape[0])
         sparse_matvec_add(self._pressure_op, st.state(), p)
         return p
+
+    def step_force(self, forcing: np.ndarray) -> np.ndarray:
+        """Advance one step; return the force [Fx, Fz] (N/m) of the dynamic pressure (a new array).
+
+        ``pressure.integrate(step(forcing))`` as one product of two rows on the state.
+        """
+        st = self.stepper
+        st.advance(forcing)
+        f = np.zeros(2)
+        sparse_matvec_add(self._force_op, st.state(), f)
+        return f
 
 
 def _zones(spec: ModelSpec, k_up: float, k_down: float):
