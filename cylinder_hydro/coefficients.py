@@ -168,6 +168,9 @@ class Case:
     damping_zone : float
         Damping zones at both ends, in wavelengths (:data:`DAMPING_ZONE`; 0 = none, the
         paper's method); see :class:`cylinder_hydro.model.ModelSpec`.
+    zone_frequency : float
+        Frequency the zones are sized for over the case's (1: its own), see
+        :class:`cylinder_hydro.model.ModelSpec`.
     """
 
     omega0: float
@@ -181,6 +184,7 @@ class Case:
     scheme: str = "backward2"
     upstream_absorbing: str = "energy"
     damping_zone: float = DAMPING_ZONE
+    zone_frequency: float = 1.0
 
     @classmethod
     def nondimensional(cls, omega: float, fn: float, radius=WATER.hull.radius, g=WATER.g,
@@ -221,6 +225,7 @@ class Case:
             upstream_absorbing=self.upstream_absorbing,
             grid=self.grid,
             damping_zone=self.damping_zone,
+            zone_frequency=self.zone_frequency,
         )
 
     def incident_wave(self, amplitude: float = 1.0) -> IncidentWave:

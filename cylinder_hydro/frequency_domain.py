@@ -39,7 +39,7 @@ from .conditions import FreeSurfaceCoefficients, beach_damping, segment_derivati
 from .forces import HullPressure
 from .geometry import build_grid
 from .influence import influence_matrices
-from .model import BEACH_STRENGTH, check_damping_zone
+from .model import BEACH_STRENGTH, check_damping_zone, check_zone_frequency, zone_layout
 from .steady_flow import make_steady_flow
 from .waves import (
     FS_CONDITIONS,
@@ -100,11 +100,13 @@ class FrequencyDomainModel:
         if not np.isfinite(case.current):
             raise ValueError(f"current must be finite, not {case.current}")
         check_damping_zone(case.damping_zone, case.grid)
+        check_zone_frequency(case.zone_frequency)
         w, U, g = case.omega_e, case.current, case.g
         check_tau(w, U, g)
         self.case = case
         k_up, k_down = outgoing_wavenumbers(w, U, g)
-        grid = build_grid(case.hull, case.grid, 2 * np.pi / k_up, 2 * np.pi / k_down)
+        zones, layout = zone_layout(case, k_up, k_down)
+        grid = build_grid(case.hull, case.grid, 2 * np.pi / k_up, 2 * np.pi / k_down, layout)
         self.grid = grid
         flow = make_steady_flow(case.hull, U, case.fs_condition)
         n, fs = grid.size, grid.free_surface
@@ -112,8 +114,7 @@ class FrequencyDomainModel:
             flow, grid.midpoints[fs, 0], case.fs_condition, g, w)
         c = self.fs_coefficients
         nu = np.zeros(len(fs))
-        if case.damping_zone > 0:
-            zones = (case.damping_zone * 2 * np.pi / k_up, case.damping_zone * 2 * np.pi / k_down)
+        if zones is not None:
             nu = beach_damping(grid, zones, BEACH_STRENGTH * w)
 
         def spread(values):  # free-surface values onto a diagonal of the full size

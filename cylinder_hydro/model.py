@@ -38,6 +38,12 @@ NK_TAU_LIMIT = 0.15
 BEACH_STRENGTH = 0.4
 
 
+def check_zone_frequency(value) -> None:
+    """Raise ValueError unless 0 < ``value`` <= 1 (the zones' frequency over the tuning one)."""
+    if not (isinstance(value, int | float) and 0.0 < value <= 1.0):
+        raise ValueError(f"zone_frequency must lie in (0, 1], got {value!r}")
+
+
 def check_damping_zone(zone, grid: GridSpec) -> None:
     """Raise ValueError unless 0 <= ``zone`` <= grid.domain_wavelengths (wavelengths)."""
     if not (isinstance(zone, int | float) and np.isfinite(zone)
@@ -112,8 +118,7 @@ class ModelSpec:
         if not np.isfinite(self.current):
             raise ValueError(f"current must be finite, not {self.current}")
         check_damping_zone(self.damping_zone, self.grid)
-        if not (isinstance(self.zone_frequency, int | float) and 0.0 < self.zone_frequency <= 1.0):
-            raise ValueError(f"zone_frequency must lie in (0, 1], got {self.zone_frequency!r}")
+        check_zone_frequency(self.zone_frequency)
         check_tau(self.omega_e, self.current, self.g)
         t = self.current * self.omega_e / self.g
         if self.fs_condition == "nk" and t >= NK_TAU_LIMIT:
@@ -143,7 +148,7 @@ class TimeDomainModel:
     def __init__(self, spec: ModelSpec, step_path: str = "folded"):
         self.spec = spec
         k_up, k_down = outgoing_wavenumbers(spec.omega_e, spec.current, spec.g)
-        zones, layout = _zones(spec, k_up, k_down)
+        zones, layout = zone_layout(spec, k_up, k_down)
         self.grid = build_grid(spec.hull, spec.grid, 2 * np.pi / k_up, 2 * np.pi / k_down,
                                layout)
         self.flow = make_steady_flow(spec.hull, spec.current, spec.fs_condition)
@@ -281,12 +286,14 @@ class TimeDomainModel:
         return f
 
 
-def _zones(spec: ModelSpec, k_up: float, k_down: float):
+def zone_layout(spec, k_up: float, k_down: float):
     """Return the zones' (upstream, downstream) lengths (m) or None, and their grid layout.
 
-    k_up, k_down are the outgoing wave numbers (rad/m) at the tuning frequency; the zones
-    are ``damping_zone`` wavelengths at ``zone_frequency`` times it. The layout is None
-    (the plain grid) at a zone frequency of 1.
+    ``spec`` is a :class:`ModelSpec` or a :class:`~cylinder_hydro.coefficients.Case` (its
+    omega_e, current, g, grid, damping_zone and zone_frequency); k_up, k_down are the
+    outgoing wave numbers (rad/m) at its frequency. The zones are ``damping_zone``
+    wavelengths at ``zone_frequency`` times it; the layout is None (the plain grid) at a
+    zone frequency of 1.
     """
     if spec.damping_zone <= 0:
         return None, None

@@ -99,7 +99,7 @@ def harmonic_exciting_force(model: TimeDomainModel) -> np.ndarray:
     case = Case(omega0=w0, current=spec.current, hull=spec.hull,
                 fs_condition=spec.fs_condition, rho=spec.rho, g=spec.g, grid=spec.grid,
                 scheme=spec.scheme, upstream_absorbing=spec.upstream_absorbing,
-                damping_zone=spec.damping_zone)
+                damping_zone=spec.damping_zone, zone_frequency=spec.zone_frequency)
     harmonic = FrequencyDomainModel(case)
     phi, phin = harmonic.solve(harmonic.diffraction_data())
     # The harmonic path's exp(+i w t) amplitudes, conjugated to exp(-i w t).
