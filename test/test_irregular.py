@@ -188,7 +188,7 @@ def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
     if peak == 1.2 and latency_periods == 1.0:
         # The model's own error, not the filter's: 2.4-3.0 % in heave measured against the
         # reference. At 20 Hz the peak (Tp 1.7 s) has 33 steps per period, and the time
-        # step alone puts the heave exciting force 2.3 % off there, 3.9 % at w sqrt(R/g)
+        # step alone puts the heave exciting force 2.3 % off there, 4.0 % at w sqrt(R/g)
         # = 1.4 (cylinder_hydro.time_error, docs/validation.md "The node's time step").
         request.applymarker(pytest.mark.xfail(
             reason="the time step at 33 steps per period of the peak: heave 2.4-3.0 %",
