@@ -34,13 +34,15 @@ MODES = {"sway": (1.0, 0.0), "heave": (0.0, 1.0), "sway + i heave": (1.0, 1.0j)}
 
 
 #: Periods a forced run takes beyond drift_periods.  The far field of forced sway is the
-#: small difference of the two sides' momentum fluxes, which amplifies the upstream wave's
-#: error about 4 times, and the ramp's dispersive tail follows the group-velocity front
-#: into the upstream window: at Fn 0.105 the window's amplitude is still 0.3 % above the
-#: harmonic solution's with drift_periods (13 periods, 0.37 of a period past the front,
-#: the least margin of the paper's Fn), 0.08 % with 3 more and 0.03 % with 6; near/far
-#: 0.978 / 0.994 / 1.000 (docs/drift.md, section 9).
-SETTLING = 3
+#: small difference of the two sides' momentum fluxes, each 6 times the far field at
+#: Fn 0.105 and 12 times at Fn 0.035, which multiplies the waves' errors as much:
+#: at Fn 0.105 the ramp's dispersive tail follows the group-velocity front into the
+#: upstream window (0.37 of a period of margin with drift_periods' 13, the least of the
+#: paper's Fn), and at Fn 0.035 a transient near the body decays over 3-4 periods.
+#: Measured far field with 0 / 3 / 6 more periods, against the harmonic path's: 0.11985 /
+#: 0.11760 / 0.11714 against 0.11680 (Fn 0.105), 0.02608 / 0.02621 / 0.02678 against
+#: 0.02678 (Fn 0.035); docs/drift.md, section 2a.
+SETTLING = 6
 
 
 def _case(fn: float, omega: float, grid: tuple, periods: int = 0):
@@ -139,16 +141,16 @@ def _harmonic_forced(fn: float, omega: float, mode: str, grid: tuple = ()):
 def test_motion_terms_at_zero_current_match_the_one_sided_wave_maker():
     # Sway and heave a quarter period apart radiate mostly to one side (Ursell's wave
     # maker): a drift of 0.38 of 1/2 rho g per m^2 with no incident wave.  Measured:
-    # near 0.3800, far 0.3809.
+    # near 0.3813, far 0.3807.
     near, far, power = _forced(0.0, 0.8, "sway + i heave")
     assert far > 0.3
     assert near == pytest.approx(far, rel=0.01)
     assert power == pytest.approx(1.0, abs=0.01)
 
 
-@pytest.mark.parametrize("fn", [0.07, 0.14])
+@pytest.mark.parametrize("fn", [0.07, pytest.param(0.14, marks=pytest.mark.slow)])
 def test_forced_heave_in_current_near_field_equals_momentum_flux(fn):
-    # Measured near/far 0.999 (Fn = 0.07) and 1.001 (0.14), the current's share of the
+    # Measured near/far 1.005 (Fn = 0.07) and 0.999 (0.14), the current's share of the
     # flux (the rho U sigma terms) 0.09 and 0.21 of 1/2 rho g: it is exercised.
     near, far, power = _forced(fn, 0.8, "heave")
     assert near == pytest.approx(far, rel=0.02)
@@ -159,7 +161,7 @@ def test_forced_heave_in_current_near_field_equals_momentum_flux(fn):
 @pytest.mark.parametrize("fn", [0.035, 0.07])
 def test_forced_sway_in_current_radiates_the_work_done(fn):
     # The first-order sway radiation in current is consistent: the work the body does
-    # leaves as wave action (measured 1.001 / 0.999 at Fn = 0.035 / 0.07; 0.986 at 0.14,
+    # leaves as wave action (measured 1.0013 / 0.9996 at Fn = 0.035 / 0.07; 0.992 at 0.14,
     # reported in docs/drift.md, section 9, not asserted at this 1 %).
     _, _, power = _forced(fn, 0.8, "sway")
     assert power == pytest.approx(1.0, abs=0.01)
@@ -171,11 +173,11 @@ def test_forced_sway_in_current_radiates_the_work_done(fn):
     pytest.param(0.14, marks=pytest.mark.slow)])
 def test_forced_sway_in_current_near_field_equals_momentum_flux(fn):
     # The mean potential's data conserve mass at the corner with no balance imposed
-    # (test_corner_balance.py): measured near/far MEASURED_TIME at
-    # Fn = -0.07 / -0.035 / 0.035 / 0.07 / 0.105 / 0.14.  G read from the free-surface
-    # panels' own phi_x next to the corner and no set-up term E leave a net flux q there,
-    # a line source whose force is rho U q: near/far 1.07 at Fn = 0.07 (docs/drift.md
-    # section 2a).
+    # (test_corner_balance.py): measured near/far 1.0029 / 1.0145 / 1.0128 / 1.0010 /
+    # 0.9996 / 0.9884 at Fn = -0.07 / -0.035 / 0.035 / 0.07 / 0.105 / 0.14.  G read from
+    # the free-surface panels' own phi_x next to the corner and no set-up term E leave a
+    # net flux q there, a line source whose force is rho U q: near/far 1.07 at Fn = 0.07
+    # (docs/drift.md section 2a).
     near, far, _ = _forced(fn, 0.8, "sway")
     assert abs(far) > 0.01
     assert near == pytest.approx(far, rel=0.02)
@@ -199,7 +201,8 @@ def test_harmonic_forced_sway_near_field_equals_momentum_flux(fn):
 def test_forced_sway_at_fn_0105_time_path_equals_the_harmonic_path():
     # Where the time path's near/far was 0.978 with the drift runs' length: its far field
     # was 2.6 % above the harmonic one (the upstream wave's |b|^2 0.61 % high), its near
-    # field 0.64 %.  With SETTLING periods more measured MEASURED_PATHS.
+    # field 0.64 %.  With SETTLING periods more measured near 0.11709 against 0.11643
+    # (+0.57 %), far 0.11714 against 0.11680 (+0.29 %).
     near, far, _ = _forced(0.105, 0.8, "sway")
     h_near, h_far, *_ = _harmonic_forced(0.105, 0.8, "sway")
     assert near == pytest.approx(h_near, rel=0.01)
