@@ -231,6 +231,6 @@ def test_drift_does_not_follow_the_corner_set_up_transport(fn):
 @pytest.mark.parametrize("grid", [(("n_hull", 320),), (("fs_refinement", 8.0),)])
 def test_forced_sway_near_field_meets_the_flux_on_finer_corner_grids(grid):
     # Twice the hull panels (and with them the free surface's at the waterline) and a
-    # finer free surface: measured near/far 0.994 / 0.992 (0.990 on the drift grid).
+    # finer free surface: measured near/far 1.0045 / 1.0027 (1.0010 on the drift grid).
     near, far, _ = _forced(0.07, 0.8, "sway", grid)
     assert near == pytest.approx(far, rel=0.02)
