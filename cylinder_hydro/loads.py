@@ -100,6 +100,7 @@ from .model_pool import ModelPool, model_worker
 from .model_slot import ZERO, ModelsStep, build_model, make_slot, model_kernels, step_models
 from .parameters import ESTIMATOR
 from .physics import Physics
+from .time_error import time_step_note
 from .wave_analysis import SpectralComponent
 
 _SETTLE_PERIODS = 3.0  # periods a new model runs after its ramp before it is blended in
@@ -431,10 +432,12 @@ class WaveLoadEstimator:
                                functools.partial(make_slot, config.ramp_periods),
                                delay, _CACHE_SIZE, _SETTLE_PERIODS, _BLEND_PERIODS,
                                model_worker)
+        self._kernels = functools.partial(model_kernels, self._pool)  # the slots' at a refit
         self._drift_values: deque[tuple[float, float]] = deque(maxlen=max(1, round(
             config.drift_window / dt)))
         self._drift_sum = (0.0, 0.0)  # of the values held (N/m)
         self._last_force = np.zeros(2)
+        self._time_step_note: tuple[object, tuple[str, ...]] = (None, ())  # (slot, note)
 
     def step(self, elevation: float, current: float,
              received: float | None = None) -> StepOutput:
@@ -467,7 +470,7 @@ class WaveLoadEstimator:
         self._forecast.window.push(eta)
         tones = gate.within_band(self._wave.identify(eta, n, warnings), errors)
         w_peak = self._wave.peak_frequency(tones)
-        self._forecast.update(n, w_peak, gate.current or 0.0, model_kernels(pool), warnings)
+        self._forecast.update(n, w_peak, gate.current or 0.0, self._kernels, warnings)
         U = gate.target_current(float(current), tones, w_peak, errors, warnings)
         tones = gate.within_breaking(tones, U, errors)
         if w_peak is not None:
@@ -480,6 +483,7 @@ class WaveLoadEstimator:
         gate.limit_elevation(w_peak, U)
         self._n += 1
         self._check_model_current(models.key[0], n, warnings)
+        self._check_time_step(warnings)
         diagnostics = self._diagnostics(start, U, tones, models, errors, warnings)
         motion = Motion(np.array(X, float), np.array(X_dot, float)) if cfg.body == "free" \
             else None
@@ -497,16 +501,16 @@ class WaveLoadEstimator:
         second = models.second
         if second is None:
             return None
-        if not finite_pair(second):
+        # Python floats: the same sums as numpy's on 2-vectors, without its per-call cost.
+        fx, fz = second.tolist()
+        if not (math.isfinite(fx) and math.isfinite(fz)):
             warnings.append("second-order force is not finite: drift withheld")
             self._drift_values.clear()
             self._drift_sum = (0.0, 0.0)
             return None
         if not models.ready:
             return None
-        # Python floats: the same sums as numpy's on 2-vectors, without its per-call cost.
         values, (sx, sz) = self._drift_values, self._drift_sum
-        fx, fz = second.tolist()
         if len(values) == values.maxlen:
             ox, oz = values[0]
             sx, sz = sx - ox, sz - oz
@@ -528,6 +532,14 @@ class WaveLoadEstimator:
         errors.append("force not finite (model diverged): holding the last finite force")
         return self._last_force, ZERO, ZERO
 
+    def _check_time_step(self, warnings: list[str]) -> None:
+        """Warn while the model in use loses more than 1 % of its force to the time step."""
+        active = self._pool.active
+        if self._time_step_note[0] is not active:  # worked out once per model taken into use
+            self._time_step_note = (active, () if active is None else
+                                    time_step_note(active.time_step, self.config.time_step))
+        warnings.extend(self._time_step_note[1])
+
     def _check_model_current(self, model_current: float, n: int, warnings: list[str]) -> None:
         """Warn while the output's model current (m/s) is off the filtered current."""
         cfg, pool = self.config, self._pool
@@ -545,22 +557,14 @@ class WaveLoadEstimator:
         """Return the step's diagnostics; ``start`` is its perf_counter start (s)."""
         gate, pool = self._gate, self._pool
         model_current, tuning = models.key
+        current = gate.current
+        # Positional, in the fields' order: a named tuple made a little quicker.
         return Diagnostics(
-            latency=time.perf_counter() - start,
-            current=gate.current if gate.current is not None else 0.0,
-            filtered_current=gate.filter.value,
-            target_current=U,
-            tau=U * tuning / self.config.gravity,
-            wave=tones,
-            tuning_frequency=tuning,
-            model_current=model_current,
-            switching=pool.switching,
-            builds=pool.builds,
-            cache_hits=pool.cache_hits,
-            ready=bool(models.ready),
-            wave_age=models.age,
-            warnings=tuple(errors + warnings),
-            errors=tuple(errors),
+            time.perf_counter() - start, current if current is not None else 0.0,
+            gate.filter.value, U, U * tuning / self.config.gravity, tones, tuning,
+            model_current, pool.switching, pool.builds, pool.cache_hits, bool(models.ready),
+            models.age, tuple(errors + warnings) if errors or warnings else (),
+            tuple(errors) if errors else (),
         )
 
     def wait_for_workers(self) -> float:
