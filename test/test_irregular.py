@@ -379,7 +379,7 @@ NOISY_FLOOR = {(1.0, 0.0): (0.13, 0.15), (3.3, 0.0): (0.10, 0.12),
 NOISY_BOUND = 2.5
 _AT_TP = pytest.mark.xfail(reason="at one peak period the model's own error dominates: "
                            "1.5 % (Fx) and 2.9 % (Fz) measured for gamma 3.3, floor 0.8 %"
-                           " and 1.0 %", strict=False)
+                           " and 1.0 %", strict=False, raises=AssertionError)
 
 
 @pytest.mark.parametrize("gamma, latency", [
