@@ -210,7 +210,7 @@ class ModelSlot:
         self.steps += 1
         self._forced, self._second = coefficients is not None, None
         if coefficients is None:
-            model.step(self._unforced)  # from rest, unforced: the body stays at rest
+            model.stepper.advance(self._unforced)  # from rest: the body stays at rest
             return np.zeros(2)
         # As in diffraction_run, the k-th forced step has the ramp at k dt.
         self.forced_steps += 1

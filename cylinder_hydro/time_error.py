@@ -59,6 +59,12 @@ class TimeStepError(NamedTuple):
         return np.abs(self.ratio - 1.0)
 
 
+def _intrinsic_frequency(spec) -> float:
+    """Intrinsic frequency w0 (rad/s) of the wave a model (its ModelSpec) is tuned to."""
+    return float(intrinsic_frequency(np.array([spec.omega_e]), spec.current, spec.g,
+                                     spec.fs_condition)[0])
+
+
 def discrete_exciting_force(model: TimeDomainModel) -> np.ndarray:
     """Complex exciting force [Fx, Fz] (N/m per m of wave) the stepped model settles to.
 
@@ -68,8 +74,7 @@ def discrete_exciting_force(model: TimeDomainModel) -> np.ndarray:
     stepper's recursion (module docstring); restrained body.
     """
     spec, st = model.spec, model.stepper
-    w, g = spec.omega_e, spec.g
-    w0 = float(intrinsic_frequency(np.array([w]), spec.current, g, spec.fs_condition)[0])
+    w, g, w0 = spec.omega_e, spec.g, _intrinsic_frequency(spec)
     k = wavenumber(w0, spec.current, g, spec.fs_condition)
     n = model.grid.size
     vectors = model.incident_vectors(np.array([k]), np.array([w]))[:, 0] * (g / w0)
@@ -94,9 +99,7 @@ def harmonic_exciting_force(model: TimeDomainModel) -> np.ndarray:
     :class:`~cylinder_hydro.frequency_domain.FrequencyDomainModel` of the model's spec.
     """
     spec = model.spec
-    w0 = float(intrinsic_frequency(np.array([spec.omega_e]), spec.current, spec.g,
-                                   spec.fs_condition)[0])
-    case = Case(omega0=w0, current=spec.current, hull=spec.hull,
+    case = Case(omega0=_intrinsic_frequency(spec), current=spec.current, hull=spec.hull,
                 fs_condition=spec.fs_condition, rho=spec.rho, g=spec.g, grid=spec.grid,
                 scheme=spec.scheme, upstream_absorbing=spec.upstream_absorbing,
                 damping_zone=spec.damping_zone, zone_frequency=spec.zone_frequency)
