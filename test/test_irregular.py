@@ -12,6 +12,7 @@ Quick cases run by default; the sweep over spectra, peaks, seeds and the free bo
 `-m slow`.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -242,24 +243,44 @@ _SLOW_FORECAST = pytest.mark.xfail(
            " -0.3 to -1.6 mm from the forecast's slow sway force; 7.7 % in the wave band")
 
 
+FREE_TP = 2.24  # s: the free body's sea
+
+
+@functools.cache
+def _free_body_motion(latency):
+    """(t, motion, its superposed reference) of the free body in the 100 s sea, past the start."""
+    comps, eta = _sea(FREE_TP, 3.3, 1, 100.0)
+    scored = _past_the_start(_run(eta, body="free", latency=latency))
+    assert len(scored) >= round(30.0 / DT)
+    t = np.array([o.time for o in scored])
+    motion = np.array([o.motion.position for o in scored])
+    raos = _transfer(np.array([c.w0 for c in comps]), ("rao_sway", "rao_heave"))
+    return t, motion, _superposition(comps, t, raos)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("latency", [pytest.param(0.0, marks=_SLOW_FORECAST), 2.24])
 def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
     # The whole motion, the sway's slow content (a mode no RAO holds) included, from the
     # end of the start centring's fade on: 51 s of the 100 s record, four models in turn.
     # Measured, sway / heave: 13.4 % / 7.0 % at latency 0, 1.14 % / 1.85 % at 2.24 s
-    # (max/rms 3.4 / 3.3); the sway without its content below 0.3 of the peak 7.7 % and
-    # 0.99 %.
-    tp = 2.24
-    comps, eta = _sea(tp, 3.3, 1, 100.0)
-    scored = _past_the_start(_run(eta, body="free", latency=latency))
-    assert len(scored) >= round(30.0 / DT)
-    t = np.array([o.time for o in scored])
-    motion = np.array([o.motion.position for o in scored])
-    raos = _transfer(np.array([c.w0 for c in comps]), ("rao_sway", "rao_heave"))
-    nrms, ratio = _errors(motion, _superposition(comps, t, raos))
+    # (max/rms 3.4 / 3.3).
+    t, motion, reference = _free_body_motion(latency)
+    nrms, ratio = _errors(motion, reference)
     assert np.all(nrms <= (0.10 if latency == 0.0 else 0.02)), nrms
     assert np.all(ratio <= 4.0), ratio
+
+
+@pytest.mark.slow
+def test_irregular_sea_free_body_wave_band_motion_at_latency_0():
+    # The same run as the whole motion's at latency 0, less the error's content below 0.3
+    # of the peak (the forecast's slow sway): measured 7.7 % / 6.9 %, max/rms 2.8 / 2.4.
+    t, motion, reference = _free_body_motion(0.0)
+    error = motion - reference
+    error[:, 0] = _without_low_frequencies(error[:, [0]], t, 0.3 * 2 * math.pi / FREE_TP)[:, 0]
+    rms = np.sqrt(np.mean(error**2, axis=0))
+    assert np.all(rms / np.std(reference, axis=0) <= 0.10), rms / np.std(reference, axis=0)
+    assert np.all(np.max(np.abs(error), axis=0) <= 4.0 * rms)
 
 
 @pytest.mark.slow
