@@ -272,6 +272,43 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
     return out
 
 
+#: The cases of :func:`node_sustained`, a subset of :data:`NODE_CASES`.
+SUSTAINED_CASES = ("fixed regular", "fixed irregular 50 tones",
+                   "fixed irregular 50 tones, latency Tp")
+
+
+def node_sustained(cases=SUSTAINED_CASES, warmup: int = NODE_WARMUP,
+                   steps: int = NODE_STEPS, repeats: int = 2) -> dict:
+    """Time the estimator's sustained rate when samples come faster than it steps.
+
+    A replay or a burst: each case's samples stepped back to back, the wall time of
+    ``steps`` of them after ``warmup``, with the worker jobs (decompositions, predictor
+    fits, builds) they wait for at the samples their results are due
+    (:class:`~cylinder_hydro.incident_wave.DelayedJob`) included, where
+    :func:`node_cases` times the stepping path alone. Each case is timed ``repeats``
+    times, in alternating order, on one stream; the best is kept (us per sample and the
+    multiple of real time at the node's sample rate).
+    """
+    from .loads import EstimatorConfig, WaveLoadEstimator
+
+    named = dict(NODE_CASES)
+    best = {name: math.inf for name in cases}
+    for r in range(repeats):
+        for name in (cases if r % 2 == 0 else cases[::-1]):
+            config = EstimatorConfig(**named[name])
+            eta = _node_elevation(config, warmup + steps)
+            with WaveLoadEstimator(config) as est:
+                for e in eta[:warmup]:
+                    est.step(float(e), _NODE_U)
+                t0 = time.perf_counter()
+                for e in eta[warmup:]:
+                    est.step(float(e), _NODE_U)
+                best[name] = min(best[name], (time.perf_counter() - t0) / steps)
+    dt = EstimatorConfig().time_step
+    return {name: {"per_sample_us": t * 1e6, "realtime_factor": dt / t}
+            for name, t in best.items()}
+
+
 def _estimator(config, worker: str):
     """Return a `WaveLoadEstimator` building its models in ``worker``, "process" or "thread".
 
@@ -407,7 +444,10 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
     (``publish_floor_median_us``), and one that does nothing (``empty_median_us``); and
     the time rclpy's executor takes to hand one queued sample to a callback that does
     nothing (``dispatch_median_us``, :func:`_executor_dispatch`), which a live node
-    adds to every callback.
+    adds to every callback; and the same for rclpy's C++ EventsExecutor
+    (``events_dispatch_median_us``, None without it), with whether it can call a
+    callback that takes the message's info, as the node's does for the publisher's
+    sequence numbers (``events_message_info``).
     """
     try:
         import rclpy
@@ -452,6 +492,8 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
         dt = node.estimator.config.time_step
         node.destroy_node()
         dispatch = _executor_dispatch(context, steps)
+        events = _executor_dispatch(context, steps, "events")
+        events_info = _events_message_info(context)
     finally:
         rclpy.shutdown(context=context)
     timed = times[warmup:]
@@ -464,25 +506,47 @@ def node_callback_case(body: str, warmup: int = NODE_WARMUP, steps: int = NODE_S
             "publish_floor_median_us": float(np.median(np.concatenate(floors[0]))) * 1e6,
             "empty_median_us": float(np.median(np.concatenate(floors[1]))) * 1e6,
             "dispatch_median_us": dispatch * 1e6,
+            "events_dispatch_median_us": None if events is None else events * 1e6,
+            "events_message_info": events_info,
             "ready": bool(ready)}
 
 
-def _executor_dispatch(context, messages: int, block: int = 250) -> float:
-    """Median time (s) rclpy's executor takes to hand one queued Float64 to an empty callback.
+def _executor(context, kind: str):
+    """Return a new rclpy executor in ``context``, or None where rclpy has not its kind.
+
+    ``kind`` is "single" (SingleThreadedExecutor, the node's) or "events"
+    (rclpy.experimental's EventsExecutor).
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return None
+    return EventsExecutor(context=context)
+
+
+def _executor_dispatch(context, messages: int, kind: str = "single",
+                       block: int = 250) -> float | None:
+    """Time (s) per message an rclpy executor takes to hand queued Float64s to an empty callback.
 
     A node in ``context`` publishes ``block`` messages to its own subscription (keep all),
-    waits until they are delivered, then times each ``spin_once`` that takes one to the
-    callback; ``messages`` in all. This is what a live node's executor adds to each sample
-    before the callback runs, whatever the callback does. NaN when not every message
-    reached the callback within a minute.
+    waits until they are delivered, then times the ``spin_once`` calls that take them all
+    to the callback, per message, the median over ``messages / block`` blocks. This is
+    what a live node's executor adds to each sample before the callback runs, whatever
+    the callback does. ``kind`` is the executor (:func:`_executor`); None without it, NaN
+    when not every message reached the callback within a minute.
     """
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile
     from std_msgs.msg import Float64
 
+    executor = _executor(context, kind)
+    if executor is None:
+        return None
     node = rclpy.create_node("bench_dispatch", context=context)
-    executor = SingleThreadedExecutor(context=context)
     try:
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=block)
         taken = [0]
@@ -502,13 +566,49 @@ def _executor_dispatch(context, messages: int, block: int = 250) -> float:
             for _ in range(block):
                 pub.publish(msg)
             time.sleep(0.05)  # delivered before the timing
+            t0 = time.perf_counter()
             while taken[0] < start + block and time.monotonic() < deadline + 60.0:
-                t0 = time.perf_counter()
                 executor.spin_once(timeout_sec=0.0)
-                out.append(time.perf_counter() - t0)
+            out.append((time.perf_counter() - t0) / block)
             if taken[0] < start + block:
                 return math.nan
         return float(np.median(out))
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+def _events_message_info(context) -> bool | None:
+    """Return whether rclpy's EventsExecutor calls a callback taking (message, info).
+
+    None without that executor. rclpy 7.1.6 (Jazzy) raises SystemError from
+    ``spin_once`` instead.
+    """
+    import rclpy
+    from rclpy.qos import HistoryPolicy, QoSProfile
+    from std_msgs.msg import Float64
+
+    executor = _executor(context, "events")
+    if executor is None:
+        return None
+    node = rclpy.create_node("bench_message_info", context=context)
+    try:
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1)
+        seen = []
+        node.create_subscription(Float64, "bench_message_info",
+                                 lambda _msg, info: seen.append(info), qos)
+        pub = node.create_publisher(Float64, "bench_message_info", qos)
+        executor.add_node(node)
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        pub.publish(Float64(data=0.0))
+        while not seen and time.monotonic() < deadline:
+            try:
+                executor.spin_once(timeout_sec=0.01)
+            except SystemError:
+                return False
+        return bool(seen) and "publication_sequence_number" in seen[0]
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -572,9 +672,10 @@ def node_figures() -> dict:
     print("  node: real-time builds measured", file=sys.stderr)
     jobs = node_worker_jobs()
     print("  node: worker jobs measured", file=sys.stderr)
+    sustained = node_sustained()
+    print("  node: sustained rate measured", file=sys.stderr)
     return {"cases": cases, "callback": callback, "switch": switch, "noisy_current": noisy,
-            "realtime_builds": realtime,
-            "worker_jobs": jobs}
+            "realtime_builds": realtime, "worker_jobs": jobs, "sustained": sustained}
 
 
 def sweep_seconds(workers: int, points: int) -> float:
@@ -682,6 +783,10 @@ def main(args) -> int:
                   f" {c['publish_floor_median_us']:.1f} us, empty callback"
                   f" {c['empty_median_us']:.2f} us, executor hand-over of one sample"
                   f" {c['dispatch_median_us']:.1f} us")
+            if c["events_dispatch_median_us"] is not None:
+                print(f"  rclpy's EventsExecutor: hand-over {c['events_dispatch_median_us']:.1f}"
+                      f" us; calls a callback taking the message info:"
+                      f" {c['events_message_info']}")
         for sw in res["node"]["switch"]:
             print(f"current switch 0 -> {_NODE_U} m/s, {sw['body']} body, build {sw['worker']}:"
                   f" {sw['build_s']:.3f} s (budget {sw['budget_s']:.2f} s), largest step"
@@ -706,6 +811,10 @@ def main(args) -> int:
         print(f"irregular sea, worker jobs per refit: 50-tone decomposition"
               f" {jobs['decomposition_s']:.3f} s, predictor fit {jobs['predictor_fit_s']:.3f} s"
               f" (budget {jobs['budget_s']:.2f} s each)")
+        for name, c in res["node"]["sustained"].items():
+            print(f"sustained, samples back to back, worker jobs waited for: {name}"
+                  f" {c['per_sample_us']:.0f} us per sample ({c['realtime_factor']:.0f}x"
+                  f" real time)")
     oc = res["one_case"]
     print(f"one case (Fn 0.07, w0 sqrt(R/g) 1, {oc['panels']} panels): time domain"
           f" {oc['time_s']:.3f} s, frequency domain {oc['frequency_s']:.3f} s,"

@@ -144,6 +144,42 @@ def test_a_step_longer_than_the_sample_period_is_reported_and_every_sample_answe
     assert counts == sorted(counts) and counts[-1] == 200
 
 
+def test_a_standing_warning_is_published_as_it_changes_and_once_a_second(context):
+    # Samples 300-499 carry a warning that stands ("stands"), sample 400 an event beside it:
+    # the warning is published when it appears, at the event and when the event is gone,
+    # then once a second with the rest, and its clearing at once; not at every sample.
+    executor = SingleThreadedExecutor(context=context)
+    node = _node(context, executor)
+    step, calls = node.estimator.step, []
+
+    def warned(*args, **kwargs):
+        out = step(*args, **kwargs)
+        k = len(calls)
+        calls.append(out)
+        warnings = ('stands', 'event') if k == 400 else ('stands',) if 300 <= k < 500 else ()
+        # A wall time well within the sample period, whatever the machine's load.
+        return out._replace(diagnostics=out.diagnostics._replace(warnings=warnings,
+                                                                 latency=0.2 * DT))
+
+    node.estimator.step = warned
+    probe = _Probe(context, executor)
+    probe.connect()
+    probe.send(520)
+    node.destroy_node()
+    assert all(out.diagnostics.ready for out in calls[280:])
+    every = round(1.0 / DT)
+    by_sample = {}  # sample index -> status, by the node's sample count at it
+    for d in probe.diagnostics:
+        status = d.status[0]
+        by_sample[int({kv.key: kv.value for kv in status.values}['samples']) - 1] = status
+    expected = set(range(300, 500, every)) | {401, 500}
+    assert sorted(k for k in by_sample if 290 <= k <= 510) == sorted(expected)
+    assert by_sample[400].message == 'stands; event'
+    assert by_sample[400].level == by_sample[400].WARN
+    assert by_sample[401].message == 'stands'
+    assert by_sample[500].message == 'ok' and by_sample[500].level == by_sample[500].OK
+
+
 def test_out_of_range_parameters_are_refused(context):
     executor = SingleThreadedExecutor(context=context)
     node = _node(context, executor)
@@ -382,13 +418,26 @@ def test_config_file_and_declarations_match_the_table(context, module, config):
         node.destroy_node()
 
 
-def test_bench_times_the_executor_hand_over_of_every_sample(context):
+@pytest.mark.parametrize('kind', ['single', 'events'])
+def test_bench_times_the_executor_hand_over_of_every_sample(context, kind):
     # bench's floor of a live node: the measurement is made only when every queued sample
     # reaches the callback (NaN otherwise); how long it takes is bench's to report.
     from cylinder_hydro.bench import _executor_dispatch
 
-    seconds = _executor_dispatch(context, 100, block=50)
+    seconds = _executor_dispatch(context, 100, kind, block=50)
+    if seconds is None:
+        pytest.skip('this rclpy has no EventsExecutor')
     assert math.isfinite(seconds) and 0.0 < seconds < 1.0
+
+
+def test_the_events_executor_cannot_call_the_nodes_elevation_callback(context):
+    # The node spins on SingleThreadedExecutor: rclpy's EventsExecutor hands a sample over
+    # in a tenth of its time (bench), but cannot call a callback that takes the message
+    # info, which the node's elevation callback needs for the publication sequence
+    # numbers. Once an rclpy can, this fails, and the node can move to it (ros/spin.py).
+    from cylinder_hydro.bench import _events_message_info
+
+    assert _events_message_info(context) is not True
 
 
 def test_motion_is_advertised_for_a_free_body_only(context):

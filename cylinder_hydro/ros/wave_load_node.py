@@ -18,7 +18,9 @@ Topics (names relative to the node's namespace):
   if the second-order force is available (:mod:`cylinder_hydro.drift`);
 - publishes ``diagnostics`` (diagnostic_msgs/DiagnosticArray): one status with the step
   latency, current, tau, identified wave and warnings, once a second of samples, at
-  every step with a warning and at every step that publishes no wrench (the message
+  every step with an error, at every step whose warnings differ from the step before's
+  (one appears, changes or clears: a warning that stands, unchanged, is published once
+  a second with the rest), at every step that publishes no wrench (the message
   says why; its value ``first_order`` is ``withheld``), and at a step longer than the
   sample period (at most once a second of samples; the samples are queued and each
   answered, late); level ERROR when an input was
@@ -137,6 +139,7 @@ class WaveLoadNode(Node):
         self._overrun_noted = -math.inf  # the sample count at the last overrun WARN
         self.last_output: StepOutput | None = None
         self._diagnostics_every = max(1, round(1.0 / config.time_step))
+        self._warned: tuple[str, ...] = ()  # the warnings of the step before
 
         self._pub_first = self.create_publisher(WrenchStamped, topics.FIRST_ORDER,
                                                 OUTPUT_QOS)
@@ -322,7 +325,11 @@ class WaveLoadNode(Node):
             self._pub_twist.publish(twist)
             self._record(self._pub_pose, pose, t, now)
             self._record(self._pub_twist, twist, t, now)
-        if (notes or not ready or out.diagnostics.warnings
+        # A warning that stands (the time step's share, a model on its way) is a state:
+        # published as it appears, changes or clears, then once a second, not each sample.
+        d = out.diagnostics
+        changed, self._warned = d.warnings != self._warned, d.warnings
+        if (notes or not ready or d.errors or changed
                 or self.samples % self._diagnostics_every == 1):
             diag = self._diagnostics(out, stamp, notes)
             self._pub_diag.publish(diag)
