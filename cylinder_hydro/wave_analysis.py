@@ -346,18 +346,21 @@ def _fit_tones(
     x = np.concatenate([[start.mean], start.a, start.b, w_start])
     ones = np.ones((tau.size, 1))
 
-    def residual(x):
+    def trig(x):
         phase = np.outer(tau, x[2 * m + 1 :])
-        return x[0] + np.cos(phase) @ x[1 : m + 1] + np.sin(phase) @ x[m + 1 : 2 * m + 1] - y
+        return np.cos(phase), np.sin(phase)
 
-    def jacobian(x):
+    def residual(x, cos, sin):
+        return x[0] + cos @ x[1 : m + 1] + sin @ x[m + 1 : 2 * m + 1] - y
+
+    def jacobian(x, cos, sin):
         a, b = x[1 : m + 1], x[m + 1 : 2 * m + 1]
-        phase = np.outer(tau, x[2 * m + 1 :])
-        cos, sin = np.cos(phase), np.sin(phase)
         return np.hstack([ones, cos, sin, tau[:, None] * (b * cos - a * sin)])
 
-    _, _, cos0, sin0 = _design(tau, w_start)  # residual(x) at the start, same arithmetic
-    r = x[0] + cos0 @ x[1 : m + 1] + sin0 @ x[m + 1 : 2 * m + 1] - y
+    # The cosines and sines of the accepted point serve its Jacobian: they are most of
+    # the cost of an iteration (docs/benchmarks.md, worker jobs).
+    _, _, cos, sin = _design(tau, w_start)
+    r = residual(x, cos, sin)
     cost = r @ r
     floor = (_ROUND_OFF * np.linalg.norm(y)) ** 2
     damping = 1e-3
@@ -365,7 +368,7 @@ def _fit_tones(
     for _ in range(max_iterations):
         if cost <= floor:
             break
-        jac = jacobian(x)
+        jac = jacobian(x, cos, sin)
         scale = np.linalg.norm(jac, axis=0)
         scale[scale == 0.0] = 1.0
         jac /= scale
@@ -381,7 +384,8 @@ def _fit_tones(
         while damping < _MAX_DAMPING:
             trial = x + np.linalg.solve(normal + damping * identity, -gradient) / scale
             trial[2 * m + 1 :] = np.clip(trial[2 * m + 1 :], lower, upper)
-            r_trial = residual(trial)
+            trig_trial = trig(trial)
+            r_trial = residual(trial, *trig_trial)
             cost_trial = r_trial @ r_trial
             if cost_trial < cost:
                 break
@@ -389,7 +393,7 @@ def _fit_tones(
         else:
             break
         decrease = cost - cost_trial
-        x, r, cost = trial, r_trial, cost_trial
+        x, r, cost, (cos, sin) = trial, r_trial, cost_trial, trig_trial
         damping = max(damping / 3.0, _MIN_DAMPING)
         if decrease <= _CONVERGED * (cost + decrease):
             break
