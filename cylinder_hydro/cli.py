@@ -79,14 +79,15 @@ def _join_negative_lists(argv: list[str]) -> list[str]:
     return out
 
 
-def _positive(kind):
+def _positive(kind, zero: bool = False):
     def parse(text):
         try:
             val = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not (np.isfinite(val) and val > 0):
-            raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+        if not (np.isfinite(val) and (val >= 0 if zero else val > 0)):
+            raise argparse.ArgumentTypeError(
+                f"must be {'zero or positive' if zero else 'positive'}, got {text!r}")
         return val
 
     return parse
@@ -376,8 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="wave_source and wave_load_node in one process, to MCAP")
     p.add_argument("--out", default=DEMO_OUT,
                    help=f"output directory (MCAP and PNG) ({DEMO_OUT})")
-    p.add_argument("--duration", type=_positive(float), default=30.0,
-                   help="simulated time in s (30), run as fast as possible")
+    p.add_argument("--duration", type=_positive(float), default=60.0,
+                   help="simulated time in s (60), run as fast as possible")
     p.add_argument("--rate", type=_positive(float), default=20.0,
                    help="samples per second = 1 / time step (20)")
     p.add_argument("--kind", choices=DEMO_KINDS, default="jonswap", help="wave signal (jonswap)")
@@ -391,11 +392,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="regular, bichromatic: m (0.1)")
     p.add_argument("--frequency", type=_positive(float), default=3.0,
                    help="regular, bichromatic: intrinsic wave frequency in rad/s (3)")
-    p.add_argument("--current-schedule", type=_floats, default=[0.0, 0.0, 16.0, 0.25],
+    p.add_argument("--current-schedule", type=_floats, default=[0.0, 0.0, 20.0, 0.25],
                    help="current t0,U0,t1,U1,... in s and m/s, piecewise constant"
-                        " (0,0,16,0.25)")
+                        " (0,0,20,0.25)")
     p.add_argument("--drift-window", type=_positive(float), default=5.0,
                    help="averaging window of the drift in s (5)")
+    p.add_argument("--latency", type=_positive(float, zero=True), default=None,
+                   help="the load node's latency in s (default: one peak period, --tp, for"
+                        " jonswap; 0 otherwise); 0 forecasts the wave")
     p.add_argument("--domain-id", type=_int_range(0, 232), default=None,
                    help="ROS domain ID (default: ROS_DOMAIN_ID)")
     p.set_defaults(run=_entry("demo"))

@@ -10,9 +10,11 @@ the linear answer they should match: the sum over the source's wave components o
 exciting force per unit amplitude (`cylinder_hydro.coefficients.exciting_force`, offline,
 at each component's frequency and the current of the time) times its elevation. That
 answer holds in each current once the waves of the change have passed; right after a
-change it does not exist (the flow is not periodic), and the table compares the settled
-part of each current only. rclpy is imported only here, so the rest of the command line
-works without ROS.
+change it does not exist (the flow is not periodic), and the table compares each current
+from the time the node's output comes from a model of that current on (its diagnostics).
+The load node runs at a latency of one peak period for a sea (``--latency``): it then
+forecasts little of the wave. rclpy is imported only here, so the rest of the command
+line works without ROS.
 """
 
 from __future__ import annotations
@@ -23,8 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-_SETTLE_S = 8.0  # s after a current change left out of the comparison: a new model
-# (build, ramp, blend) and a new identification window
+
+def demo_latency(args) -> float:
+    """Return the load node's latency (s): ``--latency``, else a sea's peak period, else 0."""
+    if args.latency is not None:
+        return float(args.latency)
+    return float(args.tp) if args.kind == "jonswap" else 0.0
 
 
 def _nodes(args, bag_path):
@@ -58,6 +64,7 @@ def _nodes(args, bag_path):
         Parameter("drift_window", value=args.drift_window),
         Parameter("identification_window", value=8.0 if irregular else 6.0),
         Parameter("max_components", value=6 if irregular else 1),
+        Parameter("latency", value=demo_latency(args)),
     ])
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(source)
@@ -139,6 +146,9 @@ class Series:
         Drift wrench stamps (s) and [Fx, Fz] (N).
     clock : np.ndarray
         Recorded /clock times (s).
+    t_model, model_current : np.ndarray
+        Diagnostics stamps (s) and the current of the model output then (m/s, NaN
+        before a model).
     """
 
     t_eta: np.ndarray
@@ -150,12 +160,14 @@ class Series:
     t_drift: np.ndarray
     drift: np.ndarray
     clock: np.ndarray
+    t_model: np.ndarray
+    model_current: np.ndarray
 
 
 def read_series(bag_path) -> Series:
     """Read the demo's recording back (times in s)."""
     from .recording import open_bag
-    from .topics import CLOCK, CURRENT, DRIFT, ELEVATION, FIRST_ORDER
+    from .topics import CLOCK, CURRENT, DIAGNOSTICS, DRIFT, ELEVATION, FIRST_ORDER
 
     def stamp(m):
         return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
@@ -169,6 +181,9 @@ def read_series(bag_path) -> Series:
         first = [m.message for m in bag.messages([f"/{FIRST_ORDER}"])]
         drift = [m.message for m in bag.messages([f"/{DRIFT}"])]
         clock = [m.message.clock for m in bag.messages([CLOCK])]
+        diagnostics = [m.message for m in bag.messages([f"/{DIAGNOSTICS}"])]
+    model = [float({kv.key: kv.value for kv in d.status[0].values}["model current (m/s)"])
+             for d in diagnostics]
     return Series(
         t_eta=np.array([1e-9 * m.log_time_ns for m in eta]),
         eta=np.array([m.message.data for m in eta]),
@@ -179,7 +194,21 @@ def read_series(bag_path) -> Series:
         t_drift=np.array([stamp(m) for m in drift]),
         drift=forces(drift),
         clock=np.array([c.sec + 1e-9 * c.nanosec for c in clock]),
+        t_model=np.array([stamp(d) for d in diagnostics]),
+        model_current=np.array(model),
     )
+
+
+def settled_from(s: Series, t0: float, u: float, resolution: float) -> float | None:
+    """Return the first time (s) from t0 on at which the output's model is of current u.
+
+    The model of a new current is built, warmed up and blended in after the filtered
+    current has reached it (:mod:`cylinder_hydro.model_pool`); before that the output
+    is the old current's model's. ``resolution`` is the node's current resolution (m/s).
+    None when no model of u is output after t0.
+    """
+    on = (s.t_model >= t0) & (np.abs(s.model_current - u) <= resolution * (1 + 1e-9))
+    return float(s.t_model[on][0]) if on.any() else None
 
 
 def linear_answer(components, schedule, t, length: float = 1.0, **physics):
@@ -236,7 +265,12 @@ def linear_answer(components, schedule, t, length: float = 1.0, **physics):
     return force, eta
 
 
-def _figure(path, s: Series, t_lin, linear, changes, title):
+def _figure(path, s: Series, t_lin, linear, changes, takeovers, title):
+    """Plot the run to ``path``: elevation and current, forces beside the linear answer, drift.
+
+    ``changes`` are the current's change times (s), ``takeovers`` the (time s, current
+    m/s) from which the output comes from a model of each later current.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -269,6 +303,11 @@ def _figure(path, s: Series, t_lin, linear, changes, title):
         axes[1].axvline(s.t_first[0], color="k", ls="--", lw=0.8)
         axes[1].annotate(" first wrench", (s.t_first[0], axes[1].get_ylim()[1]),
                          va="top", fontsize=8)
+    for t_in, u in takeovers:
+        for ax in axes[1:3]:
+            ax.axvline(t_in, color="C2", ls="--", lw=0.8)
+        axes[1].annotate(f" model of {u:g} m/s", (t_in, axes[1].get_ylim()[1]),
+                         va="top", fontsize=8, color="C2")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -298,6 +337,7 @@ def main(args) -> int:
         return 2
     from pathlib import Path
 
+    from .loads import EstimatorConfig
     from .ros.wave_source import make_signal
 
     out = Path(args.out)
@@ -325,7 +365,11 @@ def main(args) -> int:
              + (f" (Hs {args.hs} m, Tp {args.tp} s, {args.components} components)"
                 if args.kind == "jonswap" else "")
              + ", current " + " -> ".join(f"{u:g}" for _, u in schedule.segments) + " m/s")
-    _figure(png, s, s.t_eta, linear, changes, title)
+    resolution = EstimatorConfig().current_resolution
+    settled = [settled_from(s, t0, u, resolution) for t0, u in schedule.segments]
+    _figure(png, s, s.t_eta, linear, changes,
+            [(t, u) for t, (t0, u) in zip(settled, schedule.segments, strict=True)
+             if t is not None and t0 > 0], title)
 
     gaps = np.diff(s.t_eta)
     rows = [
@@ -341,13 +385,20 @@ def main(args) -> int:
         ("linear answer, offline (s wall)", f"{wall_ref:.2f}"),
         ("its elevation vs the recorded, max (m)", f"{np.max(np.abs(eta_lin - s.eta)):.2g}"),
     ]
+    rows.append(("latency of the load node (s)", f"{demo_latency(args):g}"))
     index = np.round(s.t_first / dt).astype(int)
     bounds = [t0 for t0, _ in schedule.segments] + [np.inf]
-    for (t0, u), t1 in zip(schedule.segments, bounds[1:], strict=True):
-        lo = t0 + (_SETTLE_S if t0 > 0 else 0.0)
+    for (t0, u), t1, lo in zip(schedule.segments, bounds[1:], settled, strict=True):
+        end = min(t1, len(s.eta) * dt)
+        if lo is None or lo >= end:
+            rows.append((f"U = {u:g} m/s from t = {t0:g} s: node vs linear",
+                         f"its model not in use by t = {end:g} s"))
+            continue
         on = (s.t_first >= lo) & (s.t_first < t1)
+        if on.any():
+            lo = max(lo, float(s.t_first[on][0]))
         node, lin = s.first[on], linear[index[on]]
-        label = f"U = {u:g} m/s, t in [{lo:g}, {min(t1, len(s.eta) * dt):g}) s"
+        label = f"U = {u:g} m/s, its model in use, t in [{lo:g}, {end:g}) s"
         if not on.any():
             rows.append((f"{label}: node vs linear", "no wrench there"))
             continue

@@ -546,7 +546,7 @@ def test_readme_quick_start_runs_the_demo_with_no_arguments(ros_domain_id, tmp_p
     assert f'writing to {out}' in printed
     rows = dict(re.split(r'\s{2,}', line.strip(), maxsplit=1)
                 for line in printed.splitlines()[1:] if line.strip())
-    assert rows['samples'] == '600'  # 30 s at 20 samples per second
+    assert rows['samples'] == '1200'  # 60 s at 20 samples per second
     assert (out / 'demo.mcap').is_file() and (out / 'demo_forces.png').is_file()
     assert rows['its elevation vs the recorded, max (m)'] == '0'  # the answer's own waves
     with open_bag(out / 'demo.mcap') as bag:
@@ -557,7 +557,7 @@ def test_readme_quick_start_runs_the_demo_with_no_arguments(ros_domain_id, tmp_p
         currents = {m.message.data for m in bag.messages(['/current_speed'])}
     step = round(1e9 / 20)
     # The sample times t_n = n / rate: on /clock, as log times, and as the wrenches' stamps.
-    assert eta == [n * step for n in range(600)]
+    assert eta == [n * step for n in range(1200)]
     assert clock == [(t, t) for t in eta]
     assert first and all(log == stamp for log, stamp in first)
     assert np.all(np.diff([stamp for _, stamp in first]) == step)
