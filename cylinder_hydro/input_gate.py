@@ -228,6 +228,18 @@ class InputGate:
         memo[U] = problem
         return problem
 
+    def current_settled(self) -> bool:
+        """Whether the filtered current has caught up with the measured one.
+
+        Within (1 - ``current_hysteresis``) ``current_resolution`` of it, where the
+        target is the measured current's multiple of the resolution: after a step of the
+        current, once the filter has caught up; during a ramp or in a noisy measurement
+        wider than the resolution, mostly not.
+        """
+        value, current, cfg = self.filter.value, self.current, self.config
+        return value is not None and current is not None and abs(value - current) \
+            <= (1.0 - cfg.current_hysteresis) * cfg.current_resolution
+
     def target_current(self, U: float, tones, w_tune, errors: list[str],
                        warnings: list[str]) -> float:
         """Return the target current of the models (m/s) for the measured current U (m/s).

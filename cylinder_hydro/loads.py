@@ -475,7 +475,8 @@ class WaveLoadEstimator:
         U = gate.target_current(float(current), tones, w_peak, errors, warnings)
         tones = gate.within_breaking(tones, U, errors)
         if w_peak is not None:
-            pool.update(pool.key_for(U, w_peak, cfg.frequency_tolerance), n, warnings)
+            pool.update(pool.key_for(U, w_peak, cfg.frequency_tolerance), n, warnings,
+                        gate.current_settled())
         models = step_models(pool, self._forecast.window)
         if models.band_top is not None:
             gate.above_band(tones, models.band_top, warnings)

@@ -16,7 +16,8 @@ are a function of the samples alone (``cylinder-hydro check`` recomputes a recor
 A target asked for while a build is in flight is queued; a newer target replaces the
 queued one (never the running build), and the queued one is submitted at the ready
 sample of the running one. While a pending slot warms up (below), builds wait in the
-queue too, until its blend starts. The worker therefore never holds more than one job,
+queue too, until its blend starts, unless the current has moved on from it (below). The
+worker therefore never holds more than one job,
 and a current that keeps changing costs at most one build per ``delay_steps`` samples
 and, while switching, about one per switch. Built
 models are cached (the last ``cache_size``, those in use kept), so a current returning to
@@ -28,10 +29,16 @@ factors and owns its state, so making one is cheap (no assembly, no factorisatio
 pool steps at most two slots: the *active* one, whose force is output, and a *pending*
 one, which starts from rest, ramps the wave in, settles and is then blended into the
 output (:meth:`blend_weight`), after which it becomes the active one. A pending slot
-runs to the end of its blend; only a target that returns to the active model's current
-drops it. A new pending slot takes the target's model if it is ready, else the ready
-model of the same tuning nearest to the target and nearer than the active one, so a
-ramp is followed in steps rather than never.
+runs to the end of its blend, but for two cases: a target that returns to the active
+model's current drops it, and one of another current that is *settled* (the filtered
+current has reached the measured one: after a step, not during a ramp or in noise)
+replaces it while it still warms up, not yet blended in: the target's build starts then,
+and its model takes the pending slot once ready. A step of the current is so taken by
+the model of the current it steps to, the filtered current's way there left behind,
+instead of one switch after the other. A new pending
+slot takes the target's model if it is ready, else the ready model of the same tuning
+nearest to the target and nearer than the active one, so a ramp is followed in steps
+rather than never.
 """
 
 from __future__ import annotations
@@ -200,8 +207,11 @@ class ModelPool:
                 break
             del self._models[old], self._ready_at[old]
 
-    def _schedule(self, target: Key, n: int) -> None:
-        """Ask for the target's model: cached, queued, or submitted when the worker is free."""
+    def _schedule(self, target: Key, n: int, overtaken: bool) -> None:
+        """Ask for the target's model: cached, queued, or submitted when the worker is free.
+
+        ``overtaken``: whether the pending slot gives way to the target (:meth:`update`).
+        """
         flight = self._in_flight
         if flight is not None and n >= self._ready_at.get(flight, n):
             self._in_flight = None  # its samples are over: the next build may start
@@ -215,20 +225,33 @@ class ModelPool:
                 self._models.move_to_end(target)
         else:
             self._queued = target  # replaces an older queued target
-        if self._queued is not None and self._in_flight is None and self._may_build():
+        if self._queued is not None and self._in_flight is None and self._may_build(overtaken):
             key, self._queued = self._queued, None
             self._submit(key, n)
 
     def _built_or_active(self, key: Key) -> bool:
         return key in self._models or (self.active is not None and self.active.key == key)
 
-    def _may_build(self) -> bool:
-        """Whether a build may start: no pending slot, or one already being blended in.
+    def _may_build(self, overtaken: bool) -> bool:
+        """Whether a build may start.
 
-        A pending slot runs to its end, so a model built during its warm-up could only
-        be used after it; the newest target waits in the queue until the blend starts.
+        So it may with no pending slot, one already being blended in, or one that gives
+        way to the target (``overtaken``). A pending slot otherwise runs to its end, so
+        a model built during its warm-up could only be used after it; the newest target
+        waits in the queue until the blend starts.
         """
-        return self.pending is None or self.blend_weight(self.pending) > 0.0
+        pending = self.pending
+        return pending is None or self.blend_weight(pending) > 0.0 or overtaken
+
+    def _overtaken(self, target: Key, settled: bool) -> bool:
+        """Whether the pending slot, still warming up, gives way to ``target``.
+
+        So it does when the target is of another current and ``settled``: after a step,
+        the pending model is of a current the filtered one passed on its way.
+        """
+        pending = self.pending
+        return (settled and pending is not None and pending.key[0] != target[0]
+                and self.blend_weight(pending) == 0.0)
 
     def due(self, n: int) -> Future | None:
         """Return the latest build if sample n may wait for it (its samples are over)."""
@@ -263,7 +286,7 @@ class ModelPool:
 
     # -- the switch -------------------------------------------------------------------
 
-    def update(self, target: Key, n: int, warnings: list[str]) -> None:
+    def update(self, target: Key, n: int, warnings: list[str], settled: bool = False) -> None:
         """Ask for the model of ``target`` at sample n; start a pending slot if one is ready.
 
         Parameters
@@ -274,16 +297,27 @@ class ModelPool:
             Sample index.
         warnings : list of str
             Gets a message when no model exists for the target.
+        settled : bool
+            Whether the current of the target has stopped moving (the filtered current
+            within the resolution of the measured one): a pending slot of another
+            current, still warming up, then gives way to the target's model.
         """
         if target in self.failed:
             warnings.append(f"no model for U = {target[0]} m/s: {self.failed[target]}")
             return
-        self._schedule(target, n)
+        overtaken = self._overtaken(target, settled)
+        self._schedule(target, n, overtaken)
         active = self.active
         if active is not None and active.key == target:
             self.pending = None
             return
         if self.pending is not None:
+            # Overtaken by a step of the current, not blended in yet: the target's model
+            # takes its place once ready (the output is still the active model's alone).
+            if overtaken:
+                built = self._ready(target, n)
+                if built is not None:
+                    self.pending = self._make_slot(target, built)
             return
         for key in self._candidates(target):
             built = self._ready(key, n)

@@ -105,6 +105,33 @@ def test_builds_wait_while_a_pending_slot_warms_up_and_start_with_its_blend():
     pool.close()
 
 
+def test_a_warming_pending_slot_gives_way_to_a_settled_current_only():
+    # After a step the filtered current passes 0.1 on its way to 0.3: the pending slot of
+    # 0.1, not blended in yet, is replaced by the model of 0.3 once the filter has caught
+    # up (settled), not while it moves (a ramp), and never once its blend has started.
+    pool, built = _pool(delay=2)
+    for n in range(3):
+        pool.update((0.0, W), n, [], settled=True)
+    for n in range(3, 6):
+        pool.update((0.1, W), n, [])
+    assert pool.pending.key == (0.1, W)
+    for n in range(6, 10):
+        pool.update((0.3, W), n, [])  # moving: queued behind the warming slot
+    assert pool.pending.key == (0.1, W) and pool.builds == 2
+    for n in range(10, 13):
+        pool.update((0.3, W), n, [], settled=True)  # built, ready at sample 12
+    assert pool.builds == 3 and built[-1] == (0.3, W)
+    assert pool.pending.key == (0.3, W) and pool.pending.age == 0.0
+    assert pool.active.key == (0.0, W)  # the output is the active model's throughout
+    blending = pool.pending
+    blending.age = blending.ramp_s + 3.0 * math.pi + 0.5
+    assert pool.blend_weight(blending) > 0.0
+    for n in range(13, 17):
+        pool.update((0.5, W), n, [], settled=True)  # built, but the blend runs on
+    assert pool.pending is blending
+    pool.close()
+
+
 def test_a_failed_build_is_reported_and_not_retried():
     def build(key):
         raise ValueError('tau too large')
