@@ -8,7 +8,8 @@ wave_load_node:
     density: 1025.0               # kg/m^3
     gravity: 9.81                 # m/s^2
     length: 1.0                   # m; published forces are per metre times this
-    time_step: 0.05               # s, time between elevation samples = one BEM step
+    time_step: 0.05               # s, time between elevation samples = one or more BEM steps
+    min_steps_per_period: 40.0    # BEM steps per tuning period at least (sub-steps per sample)
     wave_frequency: 0.0           # rad/s, encounter; 0 = identify from the stream
     body: fixed                   # fixed | free (free: sway and heave on motion/pose, motion/twist)
     frame_id: base_link

@@ -90,6 +90,7 @@ mode an impulse; faded out over several periods it hands it little.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -225,6 +226,7 @@ class BodyMotion:
         self.tie_velocity = 0.0  # (m/s) the tie's low-passed X'_sway less the leader's
         self._relative = 0.0  # (m/s) X'_sway less the leader's, at the last level
         self._y = np.zeros(4)
+        self._marked = (np.zeros((3, 2)), 0.0, 0.0)  # mark(): state, slow, start velocity
 
     @property
     def position(self) -> np.ndarray:
@@ -294,3 +296,35 @@ class BodyMotion:
         st.phi[0] += c.response_phi @ y
         st.phin[0] += c.response_phin @ y
         return force0 + c.force @ y
+
+    # A model of several BEM steps per sample (sub-steps) that follows a leader needs the
+    # leader's motion between two samples: mark() keeps it at a sample, at() interpolates.
+
+    def mark(self) -> None:
+        """Keep the motion now (at a sample) as the start of the next interval (:meth:`at`)."""
+        state, _, _ = self._marked
+        np.copyto(state, self._state)
+        self._marked = (state, self.slow_velocity, self.start_velocity)
+
+    def at(self, fraction: float, interval: float) -> BodyMotion:
+        """Return a copy of the motion ``fraction`` (0 to 1) of ``interval`` (s) after the mark.
+
+        To be followed (the ``leader`` of :meth:`step`) at a time between the last
+        :meth:`mark` and now, ``interval`` seconds apart: X and X' from the cubic
+        through X and X' at both ends (error O(interval^4) in X), X'' and the slow
+        velocities linear in time.
+        """
+        (s0, slow0, start0), s1, f, h = self._marked, self._state, fraction, interval
+        out = copy.copy(self)
+        out._state = state = np.empty((3, 2))
+        # Cubic Hermite basis on [0, 1] and its derivative (per unit of f).
+        h00, h10, h01, h11 = (2 * f**3 - 3 * f**2 + 1, f**3 - 2 * f**2 + f,
+                              -2 * f**3 + 3 * f**2, f**3 - f**2)
+        d00, d10 = 6 * f**2 - 6 * f, 3 * f**2 - 4 * f + 1
+        d01, d11 = -d00, 3 * f**2 - 2 * f
+        state[0] = h00 * s0[0] + h10 * h * s0[1] + h01 * s1[0] + h11 * h * s1[1]
+        state[1] = (d00 * s0[0] + d01 * s1[0]) / h + d10 * s0[1] + d11 * s1[1]
+        state[2] = (1 - f) * s0[2] + f * s1[2]
+        out.slow_velocity = (1 - f) * slow0 + f * self.slow_velocity
+        out.start_velocity = (1 - f) * start0 + f * self.start_velocity
+        return out

@@ -102,13 +102,14 @@ def transfer(vectors: Callable[[np.ndarray, np.ndarray], np.ndarray], w: np.ndar
 
 def design_kernels(vectors: Callable[[np.ndarray, np.ndarray], np.ndarray], w_tune: float,
                    current: float, g: float, fs_condition: str, dt: float,
-                   future: int, past: int) -> np.ndarray:
+                   future: int, past: int, delays: tuple[float, ...] = (0.0,)) -> np.ndarray:
     """FIR kernels of the incident field on a window of elevation samples.
 
     Weighted least squares in frequency: sum_i K[p, i] exp(-i w (past - i) dt) matches
-    H_p(w) times the :func:`taper` of the :func:`band` on a grid of encounter
-    frequencies up to the Nyquist frequency, the stop band (target zero) weighted
-    :data:`_STOP_WEIGHT`.
+    H_p(w) exp(-i w s) times the :func:`taper` of the :func:`band` on a grid of
+    encounter frequencies up to the Nyquist frequency, the stop band (target zero)
+    weighted :data:`_STOP_WEIGHT`: the field s seconds before the sample, one kernel set
+    per delay s of ``delays`` (a model's sub-steps between two samples).
 
     Parameters
     ----------
@@ -124,11 +125,14 @@ def design_kernels(vectors: Callable[[np.ndarray, np.ndarray], np.ndarray], w_tu
         Sample interval (s).
     future, past : int
         Samples of the window after and before the sample the field is for.
+    delays : tuple of float
+        Times s (s) before the sample, each in [0, dt), the fields are for.
 
     Returns
     -------
-    np.ndarray of shape (n_points, future + past + 1)
-        Column i multiplies eta[m - past + i] (oldest first).
+    np.ndarray of shape (n_points, len(delays) * (future + past + 1))
+        [K_0 | K_1 | ...], one block per delay; column i of a block multiplies
+        eta[m - past + i] (oldest first).
     """
     hi, top = band(w_tune, current, g)
     n_taps = future + past + 1
@@ -145,8 +149,12 @@ def design_kernels(vectors: Callable[[np.ndarray, np.ndarray], np.ndarray], w_tu
     A_real = np.vstack([A.real, A.imag])
     normal = A_real.T @ A_real
     normal += _RIDGE * np.trace(normal) / n_taps * np.eye(n_taps)
-    rhs = np.hstack([(H * weight).real, (H * weight).imag]) @ A_real  # (n_points, n_taps)
-    return np.linalg.solve(normal, rhs.T).T
+    blocks = []
+    for s in delays:
+        Hs = H * (np.exp(-1j * w * s) * weight)
+        rhs = np.hstack([Hs.real, Hs.imag]) @ A_real  # (n_points, n_taps)
+        blocks.append(np.linalg.solve(normal, rhs.T).T)
+    return np.hstack(blocks)
 
 
 @dataclass(frozen=True)
@@ -160,29 +168,38 @@ class KernelFactors:
     taps @ window is fused with the elevation predictor
     (:meth:`ElevationWindow.coefficients`).
 
+    Kernels for several sub-steps (:func:`design_kernels` with several delays) share one
+    basis: K_j = basis @ taps_j, the blocks taps_j stacked in ``taps``, so that one
+    product with the window gives every sub-step's coefficients.
+
     Attributes
     ----------
     basis : np.ndarray of shape (n_points, rank)
         Left singular vectors times the singular values (units of the field per m).
-    taps : np.ndarray of shape (rank, n_taps)
-        Right singular vectors (dimensionless), column i on eta[m - past + i].
+    taps : np.ndarray of shape (blocks * rank, n_taps)
+        Right singular vectors (dimensionless), column i on eta[m - past + i]; rows
+        j rank .. (j + 1) rank - 1 are the kernel block j's.
     """
 
     basis: np.ndarray
     taps: np.ndarray
 
 
-def factor_kernels(kernels: np.ndarray, rtol: float = KERNEL_RANK_RTOL) -> KernelFactors:
+def factor_kernels(kernels: np.ndarray, rtol: float = KERNEL_RANK_RTOL,
+                   blocks: int = 1) -> KernelFactors:
     """Return :class:`KernelFactors` of ``kernels`` to their singular values above ``rtol``.
 
-    The singular values left out are below ``rtol`` times the largest, so the fields of
-    any window change by less than that fraction of the largest response: far below the
-    design's own error against the exact transfer (0.5 %, :func:`kernel_span`).
+    ``kernels`` is [K_0 | ... | K_(blocks-1)] (:func:`design_kernels`), factored jointly:
+    one basis for all blocks. The singular values left out are below ``rtol`` times the
+    largest, so the fields of any window change by less than that fraction of the
+    largest response: far below the design's own error against the exact transfer
+    (0.5 %, :func:`kernel_span`).
     """
     U, s, Vt = np.linalg.svd(kernels, full_matrices=False)
     rank = max(1, int(np.count_nonzero(s > rtol * s[0])))
+    taps = Vt[:rank].reshape(rank, blocks, -1).transpose(1, 0, 2).reshape(blocks * rank, -1)
     return KernelFactors(np.ascontiguousarray(U[:, :rank] * s[:rank]),
-                         np.ascontiguousarray(Vt[:rank]))
+                         np.ascontiguousarray(taps))
 
 
 def response(kernels: np.ndarray, w: np.ndarray, dt: float, past: int) -> np.ndarray:

@@ -1,9 +1,10 @@
-"""Wave loads from a stream of elevation and current samples, one BEM step per sample.
+"""Wave loads from a stream of elevation and current samples, one or more BEM steps each.
 
 `WaveLoadEstimator` is the numerical heart of the ROS node, with no ROS in it.
 Each call of :meth:`WaveLoadEstimator.step` takes one elevation sample (m) at the
 body, x = 0, and the latest current speed (m/s), and advances the time-domain
-model by one step of ``time_step`` seconds:
+model by ``time_step`` seconds, in as many BEM steps (sub-steps) as give the model at
+least ``min_steps_per_period`` steps per period of its tuning frequency:
 
 1. the incident wave is identified from the elevation stream: a regular wave
    (amplitude, encounter frequency, phase) by
@@ -134,7 +135,14 @@ class EstimatorConfig:
     length : float
         Length of the cylinder (m): forces per metre are multiplied by it.
     time_step : float
-        Time between elevation samples and BEM step (s).
+        Time between elevation samples (s).
+    min_steps_per_period : float
+        BEM steps per period of a model's tuning frequency, at least: a model takes
+        k = ceil(min_steps_per_period / (its steps per period at ``time_step``)) BEM
+        steps of time_step / k per sample, k = 1 where one sample is enough
+        (:func:`~cylinder_hydro.model_slot.substeps`). At the default 40 the time
+        step's share of the restrained exciting force at the tuning frequency is at
+        most about 1 % (docs/validation.md, "The node's time step").
     wave_frequency : float
         Encounter frequency (rad/s) of the waves, or 0 to identify it from the
         stream. A given frequency needs at least 8 steps per period.
@@ -204,6 +212,7 @@ class EstimatorConfig:
     gravity: float = ESTIMATOR["gravity"].default
     length: float = ESTIMATOR["length"].default
     time_step: float = ESTIMATOR["time_step"].default
+    min_steps_per_period: float = ESTIMATOR["min_steps_per_period"].default
     wave_frequency: float = ESTIMATOR["wave_frequency"].default
     body: str = ESTIMATOR["body"].default
     drift_window: float = ESTIMATOR["drift_window"].default
@@ -538,7 +547,8 @@ class WaveLoadEstimator:
         active = self._pool.active
         if self._time_step_note[0] is not active:  # worked out once per model taken into use
             self._time_step_note = (active, () if active is None else
-                                    time_step_note(active.time_step, self.config.time_step))
+                                    time_step_note(active.time_step, self.config.time_step,
+                                                   active.substeps))
         warnings.extend(self._time_step_note[1])
 
     def _check_model_current(self, model_current: float, n: int, warnings: list[str]) -> None:

@@ -3,9 +3,11 @@
 A model is built for a key (U m/s, w rad/s) in the model worker (:func:`build_model`,
 :mod:`cylinder_hydro.model_pool`): the assembled and factorised
 :class:`~cylinder_hydro.model.TimeDomainModel`, its incident kernels and second-order
-force (:class:`IncidentParts`) and a free body's coupling. A :class:`ModelSlot` is one
-model being stepped: its own state, the ramp of the wave from rest, the forcing, the
-first- and second-order forces and a free body's motion. :func:`step_models` steps the
+force (:class:`IncidentParts`) and a free body's coupling; its BEM step is the sample
+interval over its sub-steps (:func:`substeps`), so that short waves get enough steps per
+period. A :class:`ModelSlot` is one model being stepped: its own state, the ramp of the
+wave from rest, the forcing, the first- and second-order forces and a free body's
+motion. :func:`step_models` steps the
 pool's active and pending slots at a sample and blends the pending one's outputs in over
 its blend (:meth:`~cylinder_hydro.model_pool.ModelPool.blend_weight`).
 """
@@ -52,13 +54,21 @@ class IncidentParts:
     forcing on the N panels, that force, the second-order fields (``parts`` = (N, N + 2)).
     Designing them takes a good part of a second, so they are never made on the stepping
     path.
+
+    A model of ``substeps`` k BEM steps per sample (its spec.dt = ``sample_dt`` / k) has
+    one kernel block per sub-step: sub-step j (0 .. k - 1) of the interval ending at the
+    sample is forced with the field (k - 1 - j) spec.dt before it (the last one at the
+    sample), all blocks on one basis (``kernels.taps`` stacked, k x rank rows), so that
+    one product with the window gives every sub-step's coefficients. The kernels are on
+    the elevation samples: ``span`` is in samples of ``sample_dt``.
     """
 
-    def __init__(self, model: TimeDomainModel):
+    def __init__(self, model: TimeDomainModel, sample_dt: float, substeps: int = 1):
         spec = model.spec
         w_tune = spec.omega_e
+        self.sample_dt, self.substeps = sample_dt, substeps
         self.second_order = SecondOrderForce(model)
-        self.span = kernel_span(w_tune, spec.current, spec.hull.radius, spec.g, spec.dt)
+        self.span = kernel_span(w_tune, spec.current, spec.hull.radius, spec.g, sample_dt)
         self.band_top = band(w_tune, spec.current, spec.g)[0]
         n, n_hull = model.grid.size, len(model.pressure.points)
         self.parts = (n, n + 2)
@@ -67,9 +77,10 @@ class IncidentParts:
         def vectors(k, w):
             return np.vstack([model.incident_vectors(k, w), second_order.incident_vectors(k, w)])
 
+        delays = tuple((substeps - 1 - j) * spec.dt for j in range(substeps))
         kernels = factor_kernels(design_kernels(
-            vectors, w_tune, spec.current, spec.g, spec.fs_condition, spec.dt,
-            self.span, self.span))
+            vectors, w_tune, spec.current, spec.g, spec.fs_condition, sample_dt,
+            self.span, self.span, delays), blocks=substeps)
         basis = kernels.basis
         self.kernels = KernelFactors(np.ascontiguousarray(np.vstack([
             basis[:n], model.pressure.force_rows(basis[n:n + n_hull]), basis[n + n_hull:]])),
@@ -109,9 +120,20 @@ class BuiltModel:
 ZONE_FREQUENCY = 0.6
 
 
+def substeps(config, w_tune: float) -> int:
+    """BEM steps per sample of a model tuned to ``w_tune`` (rad/s, encounter).
+
+    The fewest k that give it ``config.min_steps_per_period`` steps per period:
+    k = ceil(min_steps_per_period w_tune time_step / (2 pi)), at least 1.
+    """
+    per_sample = config.min_steps_per_period * w_tune * config.time_step / (2 * math.pi)
+    return max(1, math.ceil(per_sample - 1e-9))
+
+
 def _spec(config, key: tuple[float, float]) -> ModelSpec:
     return ModelSpec(
-        **config.physics.fields(), current=key[0], omega_e=key[1], dt=config.time_step,
+        **config.physics.fields(), current=key[0], omega_e=key[1],
+        dt=config.time_step / substeps(config, key[1]),
         fs_condition=config.fs_condition, grid=config.grid, damping_zone=config.damping_zone,
         zone_frequency=ZONE_FREQUENCY,
     )
@@ -127,7 +149,7 @@ def build_model(config, key: tuple[float, float]) -> BuiltModel:
     start = time.perf_counter()
     model = TimeDomainModel(_spec(config, key))
     coupling = DirectCoupling(model) if config.body == "free" else None
-    incident = IncidentParts(model)
+    incident = IncidentParts(model, config.time_step, substeps(config, key[1]))
     time_step = time_step_error(model) if model.spec.damping_zone > 0 else None
     return BuiltModel(model, coupling, incident, time_step, time.perf_counter() - start)
 
@@ -181,7 +203,8 @@ class ModelSlot:
         self.span, self.band_top = incident.span, incident.band_top
         self.time_step = built.time_step
         self.kernels = incident.kernels
-        self._dt = model.spec.dt
+        self.substeps = incident.substeps
+        self._dt, self._sample_dt = model.spec.dt, incident.sample_dt
         # The kernels' values each step, written in place: the forcing on the panels (the
         # model steps with that view), the incident force, the second-order fields, and two
         # entries for the motion that the second-order force completes its input with.
@@ -189,14 +212,17 @@ class ModelSlot:
         n, m = incident.parts
         self._incident, self._forcing_values, self._force_values, self._second_values = (
             values[:-2], values[:n], values[n:m], values[m:])
+        # The sub-steps before the sample's need no second-order fields: basis rows to m.
+        self._first_order, self._first_basis = values[:m], self.kernels.basis[:m]
         self._forced, self._second = False, None  # of the last step
 
     def step(self, coefficients: np.ndarray | None, leader: ModelSlot | None = None,
              tie: float = 0.0) -> np.ndarray:
-        """Advance one step; return F1 (2,) N/m (:meth:`second_order_force` gives F2).
+        """Advance one sample (``substeps`` BEM steps); return F1 (2,) N/m at the sample.
 
-        ``coefficients`` is ``kernels.taps`` times the elevation window (m) ``span``
-        samples on each side of the sample stepped
+        :meth:`second_order_force` gives F2 at the sample. ``coefficients`` is
+        ``kernels.taps`` times the elevation window (m) ``span`` samples on each side of
+        the sample stepped, one block of the kernels' rank per sub-step
         (:meth:`~cylinder_hydro.incident_filter.ElevationWindow.coefficients`), or None
         before there is one (the model then steps unforced). F1 is
         the linear force of the unsteady potential on the body: the exciting force of
@@ -204,37 +230,62 @@ class ModelSlot:
         (exciting plus radiation by the motion). A free body given a ``leader`` slot
         (already stepped to this sample) follows its motion, ramped in with the wave,
         and past the ramp moves freely, tied to it at weight ``tie`` (0 to 1), on its
-        own once that is 0 (:mod:`cylinder_hydro.body_motion`).
+        own once that is 0 (:mod:`cylinder_hydro.body_motion`); at a sub-step before the
+        sample it follows the leader's motion interpolated to that time
+        (:meth:`~cylinder_hydro.body_motion.BodyMotion.at`).
         """
         model = self.model
         self.steps += 1
         self._forced, self._second = coefficients is not None, None
         if coefficients is None:
-            model.stepper.advance(self._unforced)  # from rest: the body stays at rest
+            for _ in range(self.substeps):
+                model.stepper.advance(self._unforced)  # from rest: the body stays at rest
             return np.zeros(2)
-        # As in diffraction_run, the k-th forced step has the ramp at k dt.
-        self.forced_steps += 1
-        self.age = age = self.forced_steps * self._dt
-        gain = 1.0 if age >= self.ramp_s else float(ramp(age, self.ramp_s)[0])
-        if gain != 1.0:
-            coefficients = coefficients * gain
-        np.dot(self.kernels.basis, coefficients, out=self._incident)
-        force = model.step_force(self._forcing_values)
-        force += self._force_values
         if self.body is not None:
-            follow = None if leader is None or leader.body is None else leader.body
-            if follow is None:
-                self.start_clock += self._dt
+            self.body.mark()  # the motion at the last sample, for a follower's sub-steps
+        k, rank = self.substeps, self.kernels.basis.shape[1]
+        for j in range(k):
+            last = j == k - 1
+            block = coefficients[j * rank:(j + 1) * rank] if k > 1 else coefficients
+            # As in diffraction_run, the k-th forced step has the ramp at k dt.
+            self.forced_steps += 1
+            self.age = age = self.forced_steps * self._dt
+            gain = 1.0 if age >= self.ramp_s else float(ramp(age, self.ramp_s)[0])
+            if gain != 1.0:
+                block = block * gain
+            if last:
+                np.dot(self.kernels.basis, block, out=self._incident)
             else:
-                self.start_clock, self.start_fade = leader.start_clock, leader.start_fade
-            start = start_weight(self.start_clock / self.start_fade)
-            # Past its ramp a following body moves freely, tied to the leader's at weight
-            # ``tie``, and once that is faded out, on its own.
-            if gain == 1.0 and not tie:
-                follow = None
-            force = self.body.step(model, force, follow, gain, start,
-                                   tie if gain == 1.0 else 0.0)
-            self.X, self.X_dot = self.body.position, self.body.velocity
+                np.dot(self._first_basis, block, out=self._first_order)
+            force = model.step_force(self._forcing_values)
+            force += self._force_values
+            if self.body is not None:
+                force = self._move(force, leader, tie, gain, (j + 1) / k)
+        return force
+
+    def _move(self, force: np.ndarray, leader: ModelSlot | None, tie: float, gain: float,
+              fraction: float) -> np.ndarray:
+        """Take the free body's motion at a sub-step; return the coupled force (N/m).
+
+        The sub-step ends ``fraction`` (0 to 1] of the sample interval after the last
+        sample.
+        """
+        follow = None if leader is None or leader.body is None else leader.body
+        if follow is None:
+            self.start_clock += self._dt
+        else:
+            before = (1.0 - fraction) * self._sample_dt  # the leader is at the sample
+            self.start_clock, self.start_fade = leader.start_clock - before, leader.start_fade
+            if fraction < 1.0:
+                follow = follow.at(fraction, self._sample_dt)
+        start = start_weight(self.start_clock / self.start_fade)
+        # Past its ramp a following body moves freely, tied to the leader's at weight
+        # ``tie``, and once that is faded out, on its own.
+        if gain == 1.0 and not tie:
+            follow = None
+        force = self.body.step(self.model, force, follow, gain, start,
+                               tie if gain == 1.0 else 0.0)
+        self.X, self.X_dot = self.body.position, self.body.velocity
         return force
 
     def second_order_force(self) -> np.ndarray | None:

@@ -120,7 +120,11 @@ ESTIMATOR = _table(
     _float("density", 1025.0, 1.0, 1e5, "kg/m^3", "water density"),
     _float("gravity", 9.81, 0.1, 100.0, "m/s^2", "gravitational acceleration"),
     _float("length", 1.0, 1e-3, 1e4, "m", "cylinder length: forces per metre times this"),
-    _float("time_step", 0.05, 1e-4, 10.0, "s", "time between elevation samples = BEM step"),
+    _float("time_step", 0.05, 1e-4, 10.0, "s",
+           "time between elevation samples: one or more BEM steps (min_steps_per_period)"),
+    _float("min_steps_per_period", 40.0, 8.0, 1000.0, "",
+           "BEM steps per period of a model's tuning frequency, at least: a model takes"
+           " this many BEM steps per sample as are needed"),
     _float("wave_frequency", 0.0, 0.0, 100.0, "rad/s",
            "encounter wave frequency; 0 = identify from the stream"),
     _str("body", "fixed", "'fixed' (restrained) or 'free' (sway and heave, motion/* topics)",

@@ -123,15 +123,20 @@ def time_step_error(model: TimeDomainModel) -> TimeStepError:
     return TimeStepError(2 * math.pi / (spec.omega_e * spec.dt), ratio)
 
 
-def time_step_note(error: TimeStepError | None, dt: float) -> tuple[str, ...]:
-    """Return the warning for a model whose time step ``dt`` (s) costs over the tolerance.
+def time_step_note(error: TimeStepError | None, dt: float,
+                   substeps: int = 1) -> tuple[str, ...]:
+    """Return the warning for a model whose time step costs over the tolerance.
 
-    An empty tuple for an error within :data:`TIME_STEP_TOLERANCE` or an unknown one.
+    ``dt`` (s) is the sample interval, ``substeps`` the model's BEM steps per sample
+    (its BEM step dt / substeps, the one ``error`` is for). An empty tuple for an error
+    within :data:`TIME_STEP_TOLERANCE` or an unknown one.
     """
     if error is None or not np.max(error.relative) > TIME_STEP_TOLERANCE:
         return ()
     sway, heave = 100 * error.relative
-    return (f"time_step = {dt} s is {error.steps_per_period:.0f} steps per period of the "
-            f"model's tuning frequency: the time step alone puts its exciting force "
-            f"{sway:.1f} % (sway) and {heave:.1f} % (heave) off, a free body's motion "
-            "more; sample faster (docs/validation.md)",)
+    steps = f"{substeps} BEM steps per sample" if substeps > 1 else "one BEM step per sample"
+    return (f"time_step = {dt} s with {steps} is {error.steps_per_period:.0f} steps per "
+            f"period of the model's tuning frequency: the time step alone puts its "
+            f"exciting force {sway:.1f} % (sway) and {heave:.1f} % (heave) off, a free "
+            "body's motion more; raise min_steps_per_period or sample faster "
+            "(docs/validation.md)",)
