@@ -72,6 +72,46 @@ def test_kernel_factors_are_the_kernels_to_their_rank_tolerance(model):
     assert 1e-6 < error <= 1e-4, error
 
 
+def test_kernels_at_a_sub_step_give_the_field_before_the_sample_on_one_basis(model):
+    # A model of two BEM steps per sample is forced half a sample before it and at it:
+    # the field s before the sample is H(w) exp(-i w s) in the convention of the design.
+    span, delays = kernel_span(W_TUNE, 0.0, 1.0, G, DT), (DT / 2, 0.0)
+    K = design_kernels(model.incident_vectors, W_TUNE, 0.0, G, "second-order", DT, span,
+                       span, delays)
+    taps = 2 * span + 1
+    assert K.shape[1] == 2 * taps
+    w = np.linspace(0.3, 1.8, 200) * W_TUNE
+    exact = transfer(model.incident_vectors, w, 0.0, G, "second-order")
+    n = model.grid.size
+    for j, s in enumerate(delays):
+        block = K[:, j * taps:(j + 1) * taps]
+        fk, fk_kernel = (model.pressure.integrate(h[n:].T).T
+                         for h in (exact * np.exp(-1j * w * s), response(block, w, DT, span)))
+        error = np.max(np.abs(fk_kernel - fk), axis=1) / np.max(np.abs(fk), axis=1)
+        assert np.all(error < 0.005), (s, error)
+    # The half-sample delay is a real shift: the two blocks' forces differ by the phase
+    # w dt / 2, |1 - exp(-i w dt / 2)| of the force (2.5-12.5 % here).
+    first = model.pressure.integrate(response(K[:, :taps], w, DT, span)[n:].T).T
+    last = model.pressure.integrate(response(K[:, taps:], w, DT, span)[n:].T).T
+    large = np.abs(last) > 0.1 * np.max(np.abs(last), axis=1, keepdims=True)
+    shift = np.broadcast_to(2 * np.sin(w * DT / 4), last.shape)
+    np.testing.assert_allclose((np.abs(first - last) / np.abs(last))[large], shift[large],
+                               rtol=0.05)
+    # Factored jointly: one basis, the blocks' taps stacked, each block reproduced; the
+    # delay block at 0 is the one-step design itself.
+    factors = factor_kernels(K, blocks=2)
+    rank = factors.basis.shape[1]
+    assert factors.taps.shape == (2 * rank, taps)
+    largest = np.linalg.norm(K, 2)
+    for j in range(2):
+        np.testing.assert_allclose(factors.basis @ factors.taps[j * rank:(j + 1) * rank],
+                                   K[:, j * taps:(j + 1) * taps],
+                                   atol=2 * KERNEL_RANK_RTOL * largest)
+    single = design_kernels(model.incident_vectors, W_TUNE, 0.0, G, "second-order", DT,
+                            span, span)
+    np.testing.assert_array_equal(K[:, taps:], single)
+
+
 def test_band_stays_below_the_tau_limit_in_current():
     hi, top = band(W_TUNE, 0.0, G)
     assert hi == pytest.approx(2.2 * W_TUNE) and top > hi

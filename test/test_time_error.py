@@ -56,9 +56,47 @@ def test_a_model_without_zones_is_refused():
         time_step_error(TimeDomainModel(spec))
 
 
-def _warnings_in_use(wave_frequency: float) -> list[str]:
+def _settled_force(config: EstimatorConfig, amplitude: float = 0.05):
+    """Step a regular wave of ``config.wave_frequency``; return (model, F / a exp(+i w t)).
+
+    The force fitted over periods 7-10 of the model's wave age (fixed body).
+    """
+    w = config.wave_frequency
+    period = 2 * math.pi / w
+    times, forces = [], []
+    with WaveLoadEstimator(config, block_on_build=True) as est:
+        for n in range(round(12 * period / config.time_step)):
+            out = est.step(amplitude * math.cos(w * n * config.time_step), 0.0)
+            if 7 * period < out.diagnostics.wave_age <= 10 * period + 1e-9:
+                times.append(out.time)
+                forces.append(out.first_order)
+        model = est._pool.active.model
+    _, stepped = harmonic_fit(np.array(times), np.array(forces), w)
+    return model, stepped / amplitude
+
+
+def test_a_sub_stepped_model_settles_to_its_recursion_s_periodic_solution():
+    # w sqrt(R/g) = 1.2 at 20 Hz: 33 steps per sample period, so a model of 2 BEM steps per
+    # sample (66 steps per period) at the default min_steps_per_period, 1 at 8. Each
+    # estimator's settled force is its own model's periodic solution, to the kernels'
+    # design error; the two solutions differ by the time step's share (2.3 % / 0.56 %).
+    w = 1.2 * math.sqrt(G)
+    predicted = {}
+    for minimum, k in ((8.0, 1), (40.0, 2)):
+        config = EstimatorConfig(wave_frequency=w, min_steps_per_period=minimum)
+        model, stepped = _settled_force(config)
+        assert model.spec.dt == pytest.approx(config.time_step / k)
+        predicted[k] = np.conj(discrete_exciting_force(model))
+        error = np.abs(stepped - predicted[k]) / np.abs(predicted[k])
+        # Measured: sway 0.09 / 0.09 %, heave 0.06 / 0.07 % (k = 1 / 2).
+        assert np.all(error < 0.002), (k, error)
+    shift = np.abs(predicted[2] - predicted[1]) / np.abs(predicted[2])
+    assert shift[1] > 0.01, shift  # heave: the sub-steps' gain is ten times the agreement
+
+
+def _warnings_in_use(wave_frequency: float, **settings) -> list[str]:
     """Return the estimator's time-step warnings once its model is in use (regular wave)."""
-    config = EstimatorConfig(wave_frequency=wave_frequency)
+    config = EstimatorConfig(wave_frequency=wave_frequency, **settings)
     with WaveLoadEstimator(config) as est:
         for n in range(400):
             est.wait_for_workers()
@@ -69,7 +107,15 @@ def _warnings_in_use(wave_frequency: float) -> list[str]:
 
 
 def test_the_estimator_warns_while_its_model_loses_over_1_percent_to_the_time_step():
-    # 20 Hz: 33 steps per period at w sqrt(R/g) = 1.2 (heave 2.3 % off), 40 at 1.0 (0.9 %).
-    (note,) = _warnings_in_use(1.2 * math.sqrt(G))
-    assert "33 steps per period" in note and "2.3 % (heave)" in note
-    assert _warnings_in_use(1.0 * math.sqrt(G)) == []
+    # 20 Hz with one BEM step per sample: 33 steps per period at w sqrt(R/g) = 1.2 (heave
+    # 2.3 % off), 40 at 1.0 (0.9 %).
+    (note,) = _warnings_in_use(1.2 * math.sqrt(G), min_steps_per_period=8.0)
+    assert "one BEM step per sample is 33 steps per period" in note
+    assert "2.3 % (heave)" in note
+    assert _warnings_in_use(1.0 * math.sqrt(G), min_steps_per_period=8.0) == []
+    # At the default, 2 BEM steps per sample there: 67 steps per period, 0.56 %.
+    assert _warnings_in_use(1.2 * math.sqrt(G)) == []
+    # 1.4 with 2 steps per sample (57 per period) is at the tolerance's edge, 0.99 %;
+    # 1.6 lowered to 1 step per sample (25 per period): 4.2 %.
+    (note,) = _warnings_in_use(1.6 * math.sqrt(G), min_steps_per_period=20.0)
+    assert "25 steps per period" in note and "4.2 % (heave)" in note
