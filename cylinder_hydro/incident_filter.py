@@ -126,7 +126,8 @@ def design_kernels(vectors: Callable[[np.ndarray, np.ndarray], np.ndarray], w_tu
     future, past : int
         Samples of the window after and before the sample the field is for.
     delays : tuple of float
-        Times s (s) before the sample, each in [0, dt), the fields are for.
+        Times s (s) before the sample the fields are for, each in (-dt, dt) (negative:
+        after it).
 
     Returns
     -------

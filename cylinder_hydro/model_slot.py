@@ -58,9 +58,11 @@ class IncidentParts:
     A model of ``substeps`` k BEM steps per sample (its spec.dt = ``sample_dt`` / k) has
     one kernel block per sub-step: sub-step j (0 .. k - 1) of the interval ending at the
     sample is forced with the field (k - 1 - j) spec.dt before it (the last one at the
-    sample), all blocks on one basis (``kernels.taps`` stacked, k x rank rows), so that
-    one product with the window gives every sub-step's coefficients. The kernels are on
-    the elevation samples: ``span`` is in samples of ``sample_dt``.
+    sample); and k - 1 blocks more for the same times one sample later, the estimate
+    each sample makes of the next sample's sub-steps (:class:`ModelSlot`). All blocks
+    are on one basis (``kernels.taps`` stacked, (2 k - 1) x rank rows), so that one
+    product with the window gives all their coefficients. The kernels are on the
+    elevation samples: ``span`` is in samples of ``sample_dt``.
     """
 
     def __init__(self, model: TimeDomainModel, sample_dt: float, substeps: int = 1):
@@ -77,10 +79,11 @@ class IncidentParts:
         def vectors(k, w):
             return np.vstack([model.incident_vectors(k, w), second_order.incident_vectors(k, w)])
 
-        delays = tuple((substeps - 1 - j) * spec.dt for j in range(substeps))
+        delays = [(substeps - 1 - j) * spec.dt for j in range(substeps)]
+        delays += [s - sample_dt for s in delays[:-1]]  # the next sample's sub-steps
         kernels = factor_kernels(design_kernels(
             vectors, w_tune, spec.current, spec.g, spec.fs_condition, sample_dt,
-            self.span, self.span, delays), blocks=substeps)
+            self.span, self.span, tuple(delays)), blocks=len(delays))
         basis = kernels.basis
         self.kernels = KernelFactors(np.ascontiguousarray(np.vstack([
             basis[:n], model.pressure.force_rows(basis[n:n + n_hull]), basis[n + n_hull:]])),
@@ -215,6 +218,7 @@ class ModelSlot:
         # The sub-steps before the sample's need no second-order fields: basis rows to m.
         self._first_order, self._first_basis = values[:m], self.kernels.basis[:m]
         self._forced, self._second = False, None  # of the last step
+        self._ahead = None  # the last sample's coefficients of this one's sub-steps
 
     def step(self, coefficients: np.ndarray | None, leader: ModelSlot | None = None,
              tie: float = 0.0) -> np.ndarray:
@@ -238,15 +242,24 @@ class ModelSlot:
         self.steps += 1
         self._forced, self._second = coefficients is not None, None
         if coefficients is None:
+            self._ahead = None
             for _ in range(self.substeps):
                 model.stepper.advance(self._unforced)  # from rest: the body stays at rest
             return np.zeros(2)
         if self.body is not None:
             self.body.mark()  # the motion at the last sample, for a follower's sub-steps
         k, rank = self.substeps, self.kernels.basis.shape[1]
+        ahead, self._ahead = self._ahead, coefficients[k * rank:]
         for j in range(k):
             last = j == k - 1
             block = coefficients[j * rank:(j + 1) * rank] if k > 1 else coefficients
+            if not last and ahead is not None:
+                # Before the sample, the last sample's estimate of this time fades into
+                # this one's: at latency 0 each sample's forecast differs from the last
+                # one's, and a jump between two sub-steps would reach the pressure's
+                # phi_t k times larger than between two samples.
+                new = (j + 1) / k
+                block = new * block + (1.0 - new) * ahead[j * rank:(j + 1) * rank]
             # As in diffraction_run, the k-th forced step has the ramp at k dt.
             self.forced_steps += 1
             self.age = age = self.forced_steps * self._dt

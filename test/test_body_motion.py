@@ -121,3 +121,31 @@ def test_tied_step_satisfies_the_equation_of_motion_and_carries_the_leader_state
             assert z_t == pytest.approx(last[1] + dt * rate, rel=1e-12, abs=1e-18)
         last = (relative, z_t)
     assert abs(body.position[0] - leader.position[0]) > 0 and body.tie_velocity != 0.0
+
+
+def test_motion_between_two_samples_is_exact_for_a_cubic():
+    # A follower of several BEM steps per sample takes the leader's motion between its
+    # samples: X and X' from the cubic through X and X' at both ends, exact for a cubic
+    # motion; X'' and the slow velocities linear in time.
+    h = 0.05
+
+    def motion(t):
+        a, b, c, d = (np.array(v) for v in ([0.1, -0.2], [0.3, 0.05], [-1.0, 2.0], [4.0, -3.0]))
+        return np.array([a + b * t + c * t**2 + d * t**3, b + 2 * c * t + 3 * d * t**2,
+                         2 * c + 6 * d * t])
+
+    body = BodyMotion(None)  # the interpolation does not use the coupling
+    body._state[:] = motion(0.0)
+    body.slow_velocity, body.start_velocity = 0.01, -0.02
+    body.mark()
+    body._state[:] = motion(h)
+    body.slow_velocity, body.start_velocity = 0.03, 0.0
+    for f in (0.25, 0.5, 0.75):
+        between = body.at(f, h)
+        np.testing.assert_allclose(between._state[:2], motion(f * h)[:2], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(between._state[2], (1 - f) * motion(0.0)[2]
+                                   + f * motion(h)[2], rtol=0, atol=1e-12)
+        assert between.slow_velocity == pytest.approx(0.01 + 0.02 * f)
+        assert between.start_velocity == pytest.approx(-0.02 * (1 - f))
+    np.testing.assert_array_equal(body.at(1.0, h)._state, body._state)
+    np.testing.assert_array_equal(body._state, motion(h))  # the leader itself untouched
