@@ -171,10 +171,14 @@ def long_run(scale: float = 1.0, steps: int = LONG_RUN_STEPS) -> dict:
 #: JONSWAP sea (Hs 0.2 m, Tp 2 s), or with ``max_components`` 50 an irregular one of 200
 #: random-phase tones (the same spectrum, 0.45-1.75 of the peak), in U = 0.2 m/s, default
 #: EstimatorConfig (20 Hz, identified wave, drift on, default grid); steps after
-#: warm-up, then timed. Latency 2 s is one peak period.
+#: warm-up, then timed. Latency 2 s is one peak period. The regular wave's encounter
+#: frequency, 3.33 rad/s, is 37.7 samples per period: its models take 2 BEM steps per
+#: sample at the default min_steps_per_period (40), 1 in the cases at 8, beside them.
 NODE_CASES = (
     ("fixed regular", {"body": "fixed"}),
+    ("fixed regular, 1 BEM step per sample", {"body": "fixed", "min_steps_per_period": 8.0}),
     ("free regular", {"body": "free"}),
+    ("free regular, 1 BEM step per sample", {"body": "free", "min_steps_per_period": 8.0}),
     ("fixed JONSWAP 6 tones", {"body": "fixed", "max_components": 6}),
     ("fixed regular, refit every sample", {"body": "fixed", "identification_interval": 0.05}),
     ("fixed irregular 50 tones", {"body": "fixed", "max_components": 50}),
@@ -259,7 +263,7 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
                       "p99_us": float(np.percentile(timed, 99)) * 1e6,
                       "max_us": float(timed.max()) * 1e6,
                       "realtime_factor": runs[0][1].time_step / bem, "bem_ratio": 1.0,
-                      "ready": True}}
+                      "substeps": 1, "ready": True}}
     for name, config, est, _, times, outs in runs:
         timed = np.concatenate(times)
         med = float(np.median(timed))
@@ -268,6 +272,7 @@ def node_cases(cases=NODE_CASES, warmup: int = NODE_WARMUP, steps: int = NODE_ST
                      "median_us": med * 1e6, "p99_us": float(np.percentile(timed, 99)) * 1e6,
                      "max_us": float(timed.max()) * 1e6,
                      "realtime_factor": config.time_step / med, "bem_ratio": med / bem,
+                     "substeps": active.substeps if active is not None else 0,
                      "ready": bool(outs[-1].diagnostics.ready)}
     return out
 
@@ -668,11 +673,12 @@ def main(args) -> int:
               f" {lr['rss_before_mb']:.1f} -> {lr['rss_after_mb']:.1f} MB"
               f" ({lr['growth_mb']:+.1f} MB), {lr['mean_us']:.1f} us per step")
     if "node" in res:
-        print(f"{'node case':38s} {'panels':>6} {'median us':>10} {'p99 us':>9}"
-              f" {'max us':>9} {'real-time factor':>17} {'/ BEM step':>11}")
+        print(f"{'node case':38s} {'panels':>6} {'BEM/sample':>10} {'median us':>10}"
+              f" {'p99 us':>9} {'max us':>9} {'real-time factor':>17} {'/ BEM step':>11}")
         for name, c in res["node"]["cases"].items():
-            print(f"{name:38s} {c['panels']:6d} {c['median_us']:10.1f} {c['p99_us']:9.1f}"
-                  f" {c['max_us']:9.1f} {c['realtime_factor']:17.0f} {c['bem_ratio']:11.2f}")
+            print(f"{name:38s} {c['panels']:6d} {c['substeps']:10d} {c['median_us']:10.1f}"
+                  f" {c['p99_us']:9.1f} {c['max_us']:9.1f} {c['realtime_factor']:17.0f}"
+                  f" {c['bem_ratio']:11.2f}")
         for name, c in res["node"]["callback"].items():
             print(f"{name:38s} {'':6s} {c['median_us']:10.1f} {c['p99_us']:9.1f}"
                   f" {c['max_us']:9.1f} {c['realtime_factor']:17.0f}"

@@ -416,7 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("soak", help="long estimator run: RSS and step time at intervals")
     p.add_argument("--steps", type=_int_range(1), default=100_000,
-                   help="elevation samples, one BEM step each (100000)")
+                   help="elevation samples (100000)")
     p.add_argument("--reports", type=_int_range(1), default=20,
                    help="rows printed, evenly spaced (20); at most --steps")
     p.add_argument("--record", default=None, metavar="PATH",

@@ -411,7 +411,7 @@ class StepOutput(NamedTuple):
 
 
 class WaveLoadEstimator:
-    """Turn elevation and current samples into wave loads, one BEM step per sample.
+    """Turn elevation and current samples into wave loads, one or more BEM steps per sample.
 
     See the module docstring for the method; :meth:`step` sequences the owners of the
     per-sample path.

@@ -186,14 +186,16 @@ def test_slowly_changing_regular_wave_is_followed_without_spikes(kind):
 @pytest.mark.parametrize("seed", [2, 3])
 @pytest.mark.parametrize("latency_periods", [0.0, 1.0])
 def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
-    if peak == 1.2 and latency_periods == 1.0:
-        # The model's own error, not the filter's: 2.4-3.0 % in heave measured against the
-        # reference. At 20 Hz the peak (Tp 1.7 s) has 33 steps per period, and the time
-        # step alone puts the heave exciting force 2.3 % off there, 4.0 % at w sqrt(R/g)
-        # = 1.4 (cylinder_hydro.time_error, docs/validation.md "The node's time step").
+    if peak == 1.2 and latency_periods == 1.0 and gamma == 1.0 and seed == 3:
+        # nrms 0.70 / 1.52 %, but max / rms 4.22 / 4.94: the last model, tuned to 3.08
+        # rad/s, 18 % below the peak (3.76 rad/s), has 41 steps per period of its tuning
+        # frequency and so one BEM step per sample, 33 per period of the peak: its heave
+        # error is 8 N/m at 87 s. With min_steps_per_period 60 (2 steps per sample for it)
+        # the case gives 0.58 / 0.83 % and 3.03 / 3.69. The other three cases: nrms
+        # 0.58-0.85 % / 0.89-0.98 %, max / rms 2.69-3.79.
         request.applymarker(pytest.mark.xfail(
-            reason="the time step at 33 steps per period of the peak: heave 2.4-3.0 %",
-            strict=False, raises=AssertionError))
+            reason="a model tuned 18 % below the peak, one BEM step per sample: heave "
+                   "max / rms 4.9", strict=True, raises=AssertionError))
     if peak == 1.2 and latency_periods == 0.0:
         # The forecast's first second, 0.46-0.80 of a peak period here, at the ridge's
         # floor: 11.8-15.2 % (Fx) and 9.3-11.9 % (Fz) measured. A floor low enough for it

@@ -301,8 +301,9 @@ def _slow_sway(t, x, w):
 @pytest.mark.parametrize('fn', [
     pytest.param(0.0, marks=pytest.mark.xfail(
         strict=True, raises=AssertionError,
-        reason='measured: heave 0.51 % off the RAO (limit 0.5 %) at T / 50, 0.47 % at a'
-               ' latency of 5 s (nothing forecast), 0.09 % at T / 100: the time step\'s'
+        reason='measured: heave 0.83 % off the RAO (limit 0.5 %) at T / 50, one BEM step'
+               ' per sample at the default min_steps_per_period; with two (T / 100) the'
+               ' heave is 0.07 % off and the sway 0.52 %, the centring\'s stiffness'
                ' (docs/irregular.md)')),
     0.07,
 ])

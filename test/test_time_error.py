@@ -88,10 +88,10 @@ def test_a_sub_stepped_model_settles_to_its_recursion_s_periodic_solution():
         assert model.spec.dt == pytest.approx(config.time_step / k)
         predicted[k] = np.conj(discrete_exciting_force(model))
         error = np.abs(stepped - predicted[k]) / np.abs(predicted[k])
-        # Measured: sway 0.09 / 0.09 %, heave 0.06 / 0.07 % (k = 1 / 2).
+        # Measured: sway 0.19 / 0.19 %, heave 0.04 / 0.05 % (k = 1 / 2).
         assert np.all(error < 0.002), (k, error)
     shift = np.abs(predicted[2] - predicted[1]) / np.abs(predicted[2])
-    assert shift[1] > 0.01, shift  # heave: the sub-steps' gain is ten times the agreement
+    assert shift[1] > 0.01, shift  # heave 1.71 %: the sub-steps' gain, 30 times the agreement
 
 
 def _warnings_in_use(wave_frequency: float, **settings) -> list[str]:

@@ -3,8 +3,9 @@
 Topics (names relative to the node's namespace):
 
 - subscribes ``wave_elevation`` (std_msgs/Float64, m): one sample per ``time_step``, each
-  sample one BEM step (reliable, keep-all, `interface.ELEVATION_QOS`); samples lost on the
-  way are counted from the publication sequence numbers (`sequence.SequenceGaps`),
+  sample one or more BEM steps (``min_steps_per_period``; reliable, keep-all,
+  `interface.ELEVATION_QOS`); samples lost on the way are counted from the publication
+  sequence numbers (`sequence.SequenceGaps`),
   reported as ERROR diagnostics and marked in the recording;
 - subscribes ``current_speed`` (std_msgs/Float64, m/s): the latest value is used; 0 until
   one arrives;
