@@ -66,6 +66,10 @@ class InputGate:
         self.current: float | None = None
         self.filter = CurrentFilter(dt, config.current_time_constant,
                                     config.current_resolution, config.current_hysteresis)
+        # Samples in a row with the filtered current close to the measured one, and how
+        # many make it settled (current_settled).
+        self._settled_steps = 0
+        self._settle_steps = max(1, round(config.current_time_constant / dt))
         # Memos of pure functions of (frequency, current), evaluated at every step.
         self._breaking_memo: dict[tuple[float, float], float] = {}
         self._problem_memo: dict[float, str | None] = {}  # by current, for the frequencies
@@ -229,16 +233,15 @@ class InputGate:
         return problem
 
     def current_settled(self) -> bool:
-        """Whether the filtered current has caught up with the measured one.
+        """Whether the filtered current has caught up with the measured one, and stays.
 
         Within (1 - ``current_hysteresis``) ``current_resolution`` of it, where the
-        target is the measured current's multiple of the resolution: after a step of the
-        current, once the filter has caught up; during a ramp or in a noisy measurement
-        wider than the resolution, mostly not.
+        target is the measured current's multiple of the resolution, at every sample of
+        the last ``current_time_constant``: after a step of the current, once the filter
+        has caught up; never during a ramp or in a measurement noisier than that, which
+        a single sample close by chance would not tell apart.
         """
-        value, current, cfg = self.filter.value, self.current, self.config
-        return value is not None and current is not None and abs(value - current) \
-            <= (1.0 - cfg.current_hysteresis) * cfg.current_resolution
+        return self._settled_steps >= self._settle_steps
 
     def target_current(self, U: float, tones, w_tune, errors: list[str],
                        warnings: list[str]) -> float:
@@ -257,6 +260,10 @@ class InputGate:
         measured = self._measured_current(U, frequencies, errors, warnings)
         filt = self.filter
         target = filt.update(measured)
+        cfg = self.config
+        close = abs(filt.value - measured) <= (1.0 - cfg.current_hysteresis) \
+            * cfg.current_resolution
+        self._settled_steps = self._settled_steps + 1 if close else 0
         if self._current_problem(target, frequencies) is not None:
             # Filtered over currents valid for other waves: restart at the valid measured
             # one, rounded towards zero if rounding carried it past the limit.

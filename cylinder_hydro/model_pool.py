@@ -31,7 +31,8 @@ one, which starts from rest, ramps the wave in, settles and is then blended into
 output (:meth:`blend_weight`), after which it becomes the active one. A pending slot
 runs to the end of its blend, but for two cases: a target that returns to the active
 model's current drops it, and one of another current that is *settled* (the filtered
-current has reached the measured one: after a step, not during a ramp or in noise)
+current has reached the measured one and stayed: after a step, not during a ramp or in
+noise)
 replaces it while it still warms up, not yet blended in: the target's build starts then,
 and its model takes the pending slot once ready. A step of the current is so taken by
 the model of the current it steps to, the filtered current's way there left behind,
