@@ -342,16 +342,15 @@ def test_irregular_sea_free_body_current_step():
     _irregular_sequence('step', 'free', 2400, 6)
 
 
-# The free body through the ramp: its force within 2 %, its sway motion 7.1 % (heave
-# 0.16 %) against the run at the final current over the last 20 s. Both runs change their
-# model 7-8 times; the difference is mostly the constant-current run's own slow sway,
-# +0.65 mm over the last 20 s after its last hand-overs, against -0.08 mm in the ramp run
-# (docs/robustness.md): each hand-over's kick to the free sway's slow mode.
-# Measured builds beyond the sea's own 7: noise 0.05 / 0.1 1 / 4, alternation every
-# sample 3; free-body motion 0.15 / 1.28 / 0.32 % in sway.
+# The free body through the ramp: its force within 0.15 %, its sway motion 2.72 % (heave
+# 0.06 %) against the run at the final current over the last 20 s, all of it below 0.3
+# of the peak: a mean offset of -0.28 mm. Both runs change their model 7-8 times, and
+# each hand-over moves the free sway's slow mode by -0.38 to +0.53 mm, of either sign
+# (docs/robustness.md). Measured builds beyond the sea's own 7: noise 0.05 / 0.1 1 / 4,
+# alternation every sample 3; free-body motion 0.07 / 1.11 / 0.18 % in sway.
 _RAMP_FREE_SWAY = pytest.mark.xfail(
     strict=True, raises=AssertionError,
-    reason="free sway 7.1 % after a ramp in an irregular sea (limit 2 %): the slow mode's"
+    reason="free sway 2.72 % after a ramp in an irregular sea (limit 2 %): the slow mode's"
            " kicks at the hand-overs of both runs")
 
 
