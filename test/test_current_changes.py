@@ -342,7 +342,7 @@ def test_irregular_sea_free_body_current_step():
     _irregular_sequence('step', 'free', 2400, 6)
 
 
-# The free body through the ramp: its force within 0.43 %, its sway motion 6.63 % (heave
+# The free body through the ramp: its force within 0.29 %, its sway motion 3.91 % (heave
 # 0.08 %) against the run at the final current over the last 20 s; 2.72 % with every
 # pending model run to the end of its blend, all of it below 0.3 of the peak (a mean
 # offset of -0.28 mm). Both runs change their model 7-8 times, and each hand-over moves
@@ -351,7 +351,7 @@ def test_irregular_sea_free_body_current_step():
 # sample 3; free-body motion 0.07 / 1.11 / 0.18 % in sway.
 _RAMP_FREE_SWAY = pytest.mark.xfail(
     strict=True, raises=AssertionError,
-    reason="free sway 6.63 % after a ramp in an irregular sea (limit 2 %): the slow mode's"
+    reason="free sway 3.91 % after a ramp in an irregular sea (limit 2 %): the slow mode's"
            " kicks at the hand-overs of both runs")
 
 
