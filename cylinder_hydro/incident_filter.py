@@ -223,10 +223,16 @@ _PREDICTOR_RESOLUTION = 2.0 * 2.0 * math.pi * 0.07
 #: there, so that an estimate of the band-limited elevation passes little of it.
 _PREDICTOR_STOP_WEIGHT = 1e-2
 #: The ridges generalised cross-validation chooses from, relative to the mean diagonal of
-#: the normal equations: half decades from 10^-4.5, a measurement noise of 0.56 % of the
-#: record's rms, which a noise-free record would not ask for but which bounds the
-#: forecast of waves the record does not hold (docs/irregular.md), to 0.1.
-_PREDICTOR_RIDGES = tuple(10.0 ** (k / 2) for k in range(-9, -1))
+#: the normal equations: half decades from :data:`SHARP_FLOOR` to 0.1.
+_PREDICTOR_RIDGES = tuple(10.0 ** (k / 2) for k in range(-14, -1))
+#: The robust predictor's ridge floor: a measurement noise of 0.56 % of the record's rms,
+#: which a noise-free record would not ask for but which bounds the forecast of waves the
+#: record does not hold (docs/irregular.md).
+ROBUST_FLOOR = 10.0 ** -4.5
+#: The sharp predictor's ridge floor: it forecasts a stationary noise-free sea about
+#: twice as well, and a sea it was not fitted on up to ten times worse, so it is used
+#: only while its measured forecast beats the robust one's (:class:`ForecastCheck`).
+SHARP_FLOOR = 1e-7
 #: Frequency shift of the predictor's fit copies over the peak frequency (fit_predictor):
 #: a frequency shift of up to about this is forecast as the record's own.
 PREDICTOR_SPREAD = 0.07
@@ -328,7 +334,7 @@ def _stop_band_gram(taps: int, theta: float) -> np.ndarray:
 
 
 def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
-                  w_top: float) -> Predictor:
+                  w_top: float, floor: float = ROBUST_FLOOR) -> Predictor:
     """Linear estimates of the band-limited elevation over the last samples and ahead.
 
     The target is the elevation band-limited to [0, w_top] (a zero-phase filter tapering
@@ -343,13 +349,14 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
 
     Regularisation: the filters' response above twice the band is penalised
     (:data:`_PREDICTOR_STOP_WEIGHT`), and each offset's ridge is chosen from
-    :data:`_PREDICTOR_RIDGES` by generalised cross-validation: a noisy record asks for
-    more, a noise-free one for the floor, which bounds the forecast of waves the record
-    does not hold (a least-squares predictor fitted on a few tones is exact for them and
-    unbounded for others).  The record is fitted together with its copies shifted in
-    frequency by +-``spread`` (x cos(spread t) and x sin(spread t), times sqrt 2), so
-    that the forecast holds for frequencies within the spread of those in the record;
-    the taps span enough time to tell the copies apart (:func:`predictor_taps`).
+    :data:`_PREDICTOR_RIDGES` not below ``floor`` by generalised cross-validation: a
+    noisy record asks for more, a noise-free one for the floor, which bounds the forecast
+    of waves the record does not hold (a least-squares predictor fitted on a few tones is
+    exact for them and unbounded for others).  The record is fitted together with its
+    copies shifted in frequency by +-``spread`` (x cos(spread t) and x sin(spread t),
+    times sqrt 2), so that the forecast holds for frequencies within the spread of those
+    in the record; the taps span enough time to tell the copies apart
+    (:func:`predictor_taps`).
 
     Parameters
     ----------
@@ -363,12 +370,25 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
         Frequency shift of the copies (rad/s), >= 0.
     w_top : float
         Top of the band the estimates pass (rad/s): the kernels' taper end.
+    floor : float
+        Smallest ridge, relative to the mean diagonal of the normal equations:
+        :data:`ROBUST_FLOOR` or :data:`SHARP_FLOOR`.
 
     Returns
     -------
     Predictor
         ``taps`` rows back (:func:`predictor_taps`, or fewer for a short record, at
         least :data:`_PREDICTOR_MIN_TAPS`) and ``horizon`` ahead.
+    """
+    return fit_predictors(samples, horizon, dt, spread, w_top, (floor,))[0]
+
+
+def fit_predictors(samples: np.ndarray, horizon: int, dt: float, spread: float,
+                   w_top: float, floors: tuple[float, ...]) -> tuple[Predictor, ...]:
+    """:func:`fit_predictor` for each ridge floor of ``floors``, from one fit.
+
+    The normal equations and their eigenvectors are shared: the floors change only which
+    ridges cross-validation may choose.
     """
     samples = np.asarray(samples, float)
     b, stop = _band_limit(dt, w_top)
@@ -393,7 +413,8 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
         energy += np.sum(Y**2, axis=0)
     scale = np.trace(gram) / p
     if not scale > 0.0:  # a flat record predicts itself: zero
-        return Predictor(np.zeros((len(offsets), p)), p, np.zeros(len(offsets)))
+        return tuple(Predictor(np.zeros((len(offsets), p)), p, np.zeros(len(offsets)))
+                     for _ in floors)
     normal = gram + _PREDICTOR_STOP_WEIGHT * scale * _stop_band_gram(p, stop * dt)
     # Generalised cross-validation of each offset's ridge, in the eigenvectors V of the
     # penalised normal equations: (normal + r I)^-1 = V (d + r)^-1 V'.
@@ -407,9 +428,126 @@ def fit_predictor(samples: np.ndarray, horizon: int, dt: float, spread: float,
         residual = energy - 2.0 * np.sum(W * Z, axis=0) + np.sum(W * (G @ W), axis=0)
         scores.append(residual / (count - np.sum(np.diag(G) * inverse)) ** 2)
         solutions.append(W)
-    choice = np.argmin(np.array(scores), axis=0)
-    W = np.array(solutions)[choice, :, np.arange(len(offsets))]  # (offsets, p)
-    return Predictor(W @ V.T, p, np.array(_PREDICTOR_RIDGES)[choice])
+    scores, solutions, ridges = np.array(scores), np.array(solutions), np.array(_PREDICTOR_RIDGES)
+    fits, chosen = {}, []  # by the ridges chosen: floors that choose alike share one
+    for floor in floors:
+        allowed = ridges >= floor * (1.0 - 1e-9)
+        if not np.any(allowed):
+            raise ValueError(f"ridge floor {floor} is above the largest ridge {ridges[-1]}")
+        choice = int(np.argmax(allowed)) + np.argmin(scores[allowed], axis=0)
+        key = choice.tobytes()
+        if key not in fits:
+            W = solutions[choice, :, np.arange(len(offsets))]  # (offsets, p)
+            fits[key] = Predictor(W @ V.T, p, ridges[choice])
+        chosen.append(fits[key])
+    return tuple(chosen)
+
+
+#: Offsets ahead of the newest sample whose forecasts :class:`ForecastCheck` scores, in
+#: peak periods (each at least one sample, at most the predictors' horizon): the first
+#: period ahead, where the kernels weigh the forecast most.
+_CHECK_OFFSETS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Averaging time of the check's mean-square forecast errors, in peak periods.
+_CHECK_PERIODS = 1.0
+#: The sharp predictor is handed to the robust one once its mean-square forecast error
+#: reaches SHARP_OFF times the robust one's, and taken back once it is below SHARP_ON
+#: times: the gap between them is the hysteresis.
+SHARP_OFF, SHARP_ON = 1.0, 0.5
+#: Hand-over times (peak periods): to the robust predictor fast, for a sharp one that has
+#: stopped matching the stream may be diverging; back to the sharp one slowly.
+_TO_ROBUST, _TO_SHARP = 0.1, 1.0
+
+
+class ForecastCheck:
+    """The weight of the sharp predictor in the window: 1 while its forecast holds, else 0.
+
+    After each sample arrives the sharp and the robust predictor in use forecast the
+    samples :data:`_CHECK_OFFSETS` ahead; when a sample arrives, the squared errors of
+    the forecasts made for it enter running means (exponential, over
+    :data:`_CHECK_PERIODS` peak periods), one per predictor and offset.  The sharp
+    predictor is handed to the robust one when the sum of its means reaches
+    :data:`SHARP_OFF` times the robust one's, and taken back when it falls below
+    :data:`SHARP_ON` times, once it has scored an averaging time of samples; the weight
+    moves linearly to its target, over
+    :data:`_TO_ROBUST` or :data:`_TO_SHARP` peak periods.  Both are scored on the same
+    samples, so what neither can forecast (measurement noise, content outside the band)
+    adds to both alike and only the difference the fits make decides.
+
+    The forecasts come from ``rows`` (:meth:`set_rows`): the predictors' rows at the
+    offsets, a block per predictor in use.
+    """
+
+    def __init__(self):
+        self.weight = 0.0  # of the sharp predictor, 0 .. 1
+        self.sharp = False  # the weight's target
+        self._offsets = np.ones(len(_CHECK_OFFSETS), int)
+        self._ring = np.full((2, len(_CHECK_OFFSETS), 2), np.nan)  # [sample % len, offset, which]
+        self._mse = np.zeros((len(_CHECK_OFFSETS), 2))  # [offset, (sharp, robust)]
+        self._scored = 0  # samples scored
+        self._alpha = 1.0
+        self._steps = (1.0, 1.0)  # the weight's change per sample, to robust and to sharp
+        self._window = 1  # samples scored before a decision
+        self._rows: np.ndarray | None = None
+
+    def set_predictors(self, predictors: list[Predictor], period: int) -> None:
+        """Forecast with ``predictors`` from now on, on the scale of the peak ``period``.
+
+        ``predictors``: the sharp and the robust predictor in use, then (during a
+        cross-fade) the old sharp and robust ones.  ``period`` is the peak period
+        (samples): the offsets, the averaging time and the hand-over times follow it.
+        """
+        period = max(1, int(period))
+        horizon = max(1, min(P.horizon for P in predictors))
+        self._offsets = np.clip(np.round(np.array(_CHECK_OFFSETS) * period).astype(int),
+                                1, horizon)
+        if len(self._ring) <= self._offsets.max():  # forecasts pending are dropped
+            self._ring = np.full((2 * self._offsets.max(), len(_CHECK_OFFSETS), 2), np.nan)
+        k = len(_CHECK_OFFSETS)
+        rows = np.zeros((k * len(predictors), max(P.matrix.shape[1] for P in predictors)))
+        for i, P in enumerate(predictors):
+            rows[i * k:(i + 1) * k, :P.matrix.shape[1]] = P.matrix[P.back - 1 + self._offsets]
+        self._rows = rows
+        self._alpha = 1.0 / max(1.0, _CHECK_PERIODS * period)
+        self._steps = (1.0 / max(1.0, _TO_ROBUST * period),
+                       1.0 / max(1.0, _TO_SHARP * period))
+        self._window = max(1, round(_CHECK_PERIODS * period))
+
+    def reset(self) -> None:
+        """Use the robust predictor alone: no sharp one is given."""
+        self.weight, self.sharp, self._rows = 0.0, False, None
+
+    def push(self, eta: float, n: int, recent: np.ndarray, fade: float) -> float:
+        """Score sample n (eta, m), decide, forecast from it; return the sharp weight.
+
+        ``recent`` holds the newest samples, newest first (at least the rows' taps);
+        ``fade`` is the cross-fade's progress, the weight of the first two blocks.
+        """
+        ring, mse = self._ring, self._mse
+        slot = n % len(ring)
+        made = ring[slot]
+        valid = ~np.isnan(made)
+        if valid.any():
+            error = np.where(valid, (eta - made) ** 2, mse)
+            mse += self._alpha * (error - mse)
+            self._scored += 1
+        ring[slot] = np.nan
+        if self._scored >= self._window:
+            sharp, robust = mse.sum(axis=0)
+            worst = max(mse[0, 0] / max(mse[0, 1], 1e-300), sharp / max(robust, 1e-300))
+            if self.sharp and worst >= SHARP_OFF:
+                self.sharp = False
+            elif not self.sharp and worst < SHARP_ON:
+                self.sharp = True
+        if self.sharp:
+            self.weight = min(1.0, self.weight + self._steps[1])
+        else:
+            self.weight = max(0.0, self.weight - self._steps[0])
+        k = len(self._offsets)
+        forecast = self._rows @ recent[:self._rows.shape[1]]
+        if len(forecast) > 2 * k:
+            forecast = fade * forecast[:2 * k] + (1.0 - fade) * forecast[2 * k:]
+        ring[(n + self._offsets) % len(ring), np.arange(k)] = forecast.reshape(2, k).T
+        return self.weight
 
 
 class ElevationWindow:
@@ -421,6 +559,11 @@ class ElevationWindow:
     gives the samples ahead and replaces the last ones received by its band-limited
     estimates of them (so that data and forecast join without a step); a new predictor is
     cross-faded in over ``fade`` samples, so that a refit never puts a jump into the field.
+
+    A refit may bring two predictors, the robust one and a sharp one (a lower ridge
+    floor); the window then mixes them by the weight of :class:`ForecastCheck`, which
+    moves continuously: the sharp one while its measured forecast beats the robust
+    one's, else the robust one.
 
     Parameters
     ----------
@@ -441,7 +584,11 @@ class ElevationWindow:
         self.count = 0  # samples received
         self._old: Predictor | None = None
         self._new: Predictor | None = None
+        self._old_sharp: Predictor | None = None  # the sharp ones: the robust ones if none
+        self._new_sharp: Predictor | None = None
         self._fading = 0  # samples into the cross-fade
+        self.check = ForecastCheck()
+        self._checking = False  # whether the predictors in use include a sharp one
         # (id(left), id(P)) -> (left, P, left @ A_P) of `coefficients`, while P is in use
         # (the identities held, so that an id is not reused while its entry lives).
         self._fused: dict[tuple[int, int], tuple] = {}
@@ -457,6 +604,9 @@ class ElevationWindow:
         self.count += 1
         if self._fading < self.fade:
             self._fading += 1
+        if self._checking:
+            self.check.push(eta, self.count - 1, self._buffer[self._end - 1::-1],
+                            self._fading / self.fade)
 
     def history(self, n: int) -> np.ndarray:
         """Return the last n samples (m), oldest first (fewer if fewer have arrived); a copy."""
@@ -469,47 +619,68 @@ class ElevationWindow:
 
     @property
     def predictor(self) -> Predictor | None:
-        """The predictor in use now (old and new mixed during a cross-fade), or None."""
-        return None if self._new is None else self._blend()
+        """The predictor in use now (all the window mixes, by their weights), or None."""
+        return None if self._new is None else _mix(self._in_use())
 
-    def set_predictor(self, P: Predictor, fused: list[tuple] = ()) -> None:
-        """Start the cross-fade to predictor P from the one in use.
+    @property
+    def sharp_weight(self) -> float:
+        """The sharp predictor's weight in the window now (0 .. 1, :class:`ForecastCheck`)."""
+        return self.check.weight if self._checking else 0.0
+
+    def set_predictor(self, P: Predictor, fused: list[tuple] = (),
+                      sharp: Predictor | None = None, sharp_fused: list[tuple] = (),
+                      period: int = 1) -> None:
+        """Start the cross-fade to predictor P, and the sharp one with it, from those in use.
 
         ``fused`` holds products of P already formed for :meth:`coefficients`, each
-        (left, past, future, first, :func:`window_operator`'s result for P).
+        (left, past, future, first, :func:`window_operator`'s result for P);
+        ``sharp_fused`` the same for ``sharp``, a predictor of P's shape fitted with a
+        lower ridge floor, which :class:`ForecastCheck` mixes in while its forecast holds
+        (none: P alone).  ``period`` is the peak period (samples), the check's scale.
         """
-        if self._new is not None and self._fading < self.fade:
-            self._old = self._blend()  # a fade in progress goes on from where it is
-        else:
-            self._old = self._new
-        self._new = P
-        self._fading = 0
-        self._fused = {k: v for k, v in self._fused.items() if v[1] is P or v[1] is self._old}
-        for left, past, future, first, operator in fused:
-            self._fused[(id(left), id(P), past, future, first)] = (left, P, *operator)
-
-    def _blend(self) -> Predictor:
-        """Return the predictor in use now: old and new mixed by the cross-fade's progress.
-
-        Each is mixed in as what the window takes from it: behind its ``back`` rows the
-        data itself (a unit row), beyond its horizon zero; so a refit with more or fewer
-        taps (a growing record, another band) fades in as smoothly as any other.
-        """
-        new, old = self._new, self._old
         b = self._fading / self.fade
-        if old is None or b >= 1.0:
-            return new
-        back = max(new.back, old.back)
-        ahead = max(new.horizon, old.horizon)
-        taps = max(new.matrix.shape[1], old.matrix.shape[1], back)
-        out, ridge = np.zeros((back + ahead, taps)), np.zeros(back + ahead)
-        for P, weight in ((new, b), (old, 1.0 - b)):
-            rows = slice(back - P.back, back - P.back + P.matrix.shape[0])  # by offset
-            out[rows, :P.matrix.shape[1]] += weight * P.matrix
-            ridge[rows] = np.maximum(ridge[rows], P.ridge)
-            data = np.arange(back - P.back)  # rows older than P's: lag back - 1 - row
-            out[data, back - 1 - data] += weight
-        return Predictor(out, back, ridge)
+        if self._new is not None and self._old is not None and b < 1.0:
+            # A fade in progress goes on from where it is.
+            old = _mix(((self._new, b), (self._old, 1.0 - b)))
+            old_sharp = old if self._new_sharp is self._new and self._old_sharp is self._old \
+                else _mix(((self._new_sharp, b), (self._old_sharp, 1.0 - b)))
+            self._old, self._old_sharp = old, old_sharp
+        else:
+            self._old, self._old_sharp = self._new, self._new_sharp
+        self._new, self._new_sharp = P, (P if sharp is None else sharp)
+        self._fading = 0
+        kept = (P, self._new_sharp, self._old, self._old_sharp)
+        self._fused = {k: v for k, v in self._fused.items() if any(v[1] is x for x in kept)}
+        for Q, products in ((P, fused), (sharp, sharp_fused)):
+            for left, past, future, first, operator in products:
+                self._fused[(id(left), id(Q), past, future, first)] = (left, Q, *operator)
+        predictors = [self._new_sharp, P]
+        if self._old is not None:
+            predictors += [self._old_sharp, self._old]
+        self._checking = any(S is not R for S, R in zip(predictors[::2], predictors[1::2],
+                                                        strict=True))
+        if self._checking:
+            self.check.set_predictors(predictors, period)
+        else:
+            self.check.reset()
+
+    def _in_use(self) -> list[tuple[Predictor, float]]:
+        """Return the predictors the window mixes now and their weights (summing to 1).
+
+        The cross-fade's progress b weighs the new pair against the old; within each pair
+        the sharp weight s weighs the sharp predictor against the robust one.
+        """
+        b, s = self._fading / self.fade, self.sharp_weight
+        pairs = [(self._new, self._new_sharp, 1.0)]
+        if self._old is not None and b < 1.0:
+            pairs = [(self._new, self._new_sharp, b), (self._old, self._old_sharp, 1.0 - b)]
+        out = []
+        for robust, sharp, weight in pairs:
+            if s < 1.0:
+                out.append((robust, weight * (1.0 - s)))
+            if s > 0.0:
+                out.append((sharp, weight * s))
+        return out
 
     def _terms(self, past: int, future: int) -> tuple | None:
         """Return ((predictor or None, weight), ...) the window mixes, or None before it exists.
@@ -522,10 +693,9 @@ class ElevationWindow:
             return None
         if future <= self.latency:
             return ((None, 1.0),)
-        new, old, b = self._new, self._old, self._fading / self.fade
-        if new is None:
+        if self._new is None:
             return None
-        return ((new, b), (old, 1.0 - b)) if old is not None and b < 1.0 else ((new, 1.0),)
+        return self._in_use()
 
     def window(self, past: int, future: int) -> np.ndarray | None:
         """Return eta[m - past .. m + future] (m) for m = count - 1 - latency, or None.
@@ -570,6 +740,30 @@ class ElevationWindow:
             else:
                 out += term
         return out
+
+
+def _mix(terms) -> Predictor:
+    """Return the predictor that estimates what the window mixes of ((P, weight), ...).
+
+    Each is mixed in as what the window takes from it: behind its ``back`` rows the data
+    itself (a unit row), beyond its horizon zero; so a refit with more or fewer taps (a
+    growing record, another band) fades in as smoothly as any other.  The weights sum
+    to 1.
+    """
+    terms = [(P, weight) for P, weight in terms if weight != 0.0]
+    if len(terms) == 1 and terms[0][1] == 1.0:
+        return terms[0][0]
+    back = max(P.back for P, _ in terms)
+    ahead = max(P.horizon for P, _ in terms)
+    taps = max(max(P.matrix.shape[1] for P, _ in terms), back)
+    out, ridge = np.zeros((back + ahead, taps)), np.zeros(back + ahead)
+    for P, weight in terms:
+        rows = slice(back - P.back, back - P.back + P.matrix.shape[0])  # by offset
+        out[rows, :P.matrix.shape[1]] += weight * P.matrix
+        ridge[rows] = np.maximum(ridge[rows], P.ridge)
+        data = np.arange(back - P.back)  # rows older than P's: lag back - 1 - row
+        out[data, back - 1 - data] += weight
+    return Predictor(out, back, ridge)
 
 
 def window_operator(left: np.ndarray, P: Predictor | None, latency: int, past: int,

@@ -17,6 +17,7 @@ for there if it is not done (:mod:`cylinder_hydro.loads`, Reproducibility).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -26,10 +27,11 @@ import numpy as np
 from .incident_filter import (
     PREDICTOR_SPREAD,
     PREDICTOR_WINDOW,
+    ROBUST_FLOOR,
+    SHARP_FLOOR,
     ElevationWindow,
-    Predictor,
     band,
-    fit_predictor,
+    fit_predictors,
     kernel_span,
     minimum_fit_samples,
     window_operator,
@@ -258,7 +260,8 @@ class ElevationForecast:
             if not self._fit.running:
                 self._fit.submit(
                     n, _fit_and_fuse, self.window.history(self._predict_history), horizon,
-                    cfg.time_step, PREDICTOR_SPREAD * w, w_top, self.latency_steps, kernels)
+                    cfg.time_step, PREDICTOR_SPREAD * w, w_top, self.latency_steps, kernels,
+                    round(2.0 * math.pi / w / cfg.time_step))
             elif not first:
                 warnings.append("elevation predictor fit still running: update skipped")
 
@@ -266,7 +269,7 @@ class ElevationForecast:
         """Hand a predictor fit due at sample n to the elevation window."""
         fit = self._fit.take(n, "elevation predictor fit", warnings)
         if fit is not None:
-            self.window.set_predictor(*fit)
+            self.window.set_predictor(**fit)
 
     def due(self, n: int) -> Future | None:
         """Return the predictor fit to be taken at sample n, if any."""
@@ -278,16 +281,24 @@ class ElevationForecast:
 
 
 def _fit_and_fuse(samples: np.ndarray, horizon: int, dt: float, spread: float, w_top: float,
-                  latency: int, kernels: list[tuple[int, np.ndarray]]
-                  ) -> tuple[Predictor, list[tuple]]:
-    """Fit the predictor (:func:`fit_predictor`) and fuse it with each model's kernel taps.
+                  latency: int, kernels: list[tuple[int, np.ndarray]], period: int) -> dict:
+    """Fit the robust and the sharp predictor and fuse each with each model's kernel taps.
 
-    The fused products are those :meth:`ElevationWindow.coefficients` forms at a
-    predictor's first use, for each (span, taps) of ``kernels`` within the window of the
-    longest span: formed here, in the worker, they stay off the stepping path.
+    The two predictors (:func:`fit_predictors`, ridge floors :data:`ROBUST_FLOOR` and
+    :data:`SHARP_FLOOR`) share one fit.  The fused products are those
+    :meth:`ElevationWindow.coefficients` forms at a predictor's first use, for each
+    (span, taps) of ``kernels`` within the window of the longest span: formed here, in the
+    worker, they stay off the stepping path.  Returns the keyword arguments of
+    :meth:`ElevationWindow.set_predictor` (``period``: the peak period, samples).
     """
-    P = fit_predictor(samples, horizon, dt, spread, w_top)
+    robust, sharp = fit_predictors(samples, horizon, dt, spread, w_top,
+                                   (ROBUST_FLOOR, SHARP_FLOOR))
     longest = max((span for span, _ in kernels), default=0)
-    return P, [(taps, longest, longest, longest - span,
-                window_operator(taps, P, latency, longest, longest, longest - span))
-               for span, taps in kernels]
+
+    def fuse(P):
+        return [(taps, longest, longest, longest - span,
+                 window_operator(taps, P, latency, longest, longest, longest - span))
+                for span, taps in kernels]
+
+    return {"P": robust, "fused": fuse(robust), "sharp": sharp,
+            "sharp_fused": [] if sharp is robust else fuse(sharp), "period": period}

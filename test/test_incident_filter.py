@@ -11,12 +11,15 @@ from cylinder_hydro.incident_filter import (
     KERNEL_RANK_RTOL,
     PREDICTOR_SPREAD,
     PREDICTOR_WINDOW,
+    ROBUST_FLOOR,
+    SHARP_FLOOR,
     ElevationWindow,
     Predictor,
     band,
     design_kernels,
     factor_kernels,
     fit_predictor,
+    fit_predictors,
     kernel_span,
     predictor_taps,
     response,
@@ -286,3 +289,138 @@ def test_fused_products_given_with_a_predictor_are_used():
     np.testing.assert_array_equal(given, own)
     assert np.any(own != 0.0)
     np.testing.assert_array_equal(zeroed, 0.0)
+
+
+def _sea_with_a_current_step(step_at: float, n: int = 1600):
+    """Elevation at x = 0 of a 200-tone sea (Tp 2.24 s) whose current steps 0 -> 0.25 m/s.
+
+    The step shifts every encounter frequency by w0 U / g, 6-12 % across this sea.
+    """
+    wp = 2 * np.pi / 2.24
+    comps = ws.jonswap(0.1, 2.24, 3.3, 200, 0.45 * wp, 1.75 * wp, seed=1)
+    schedule = ws.CurrentSchedule(((0.0, 0.0), (step_at, 0.25)), linear=False)
+    return wp, ws.schedule_elevation(comps, DT * np.arange(n), schedule)
+
+
+def test_sharp_predictor_is_sharper_on_its_sea_and_unbounded_off_it():
+    # Fitted on 40 s of a noise-free sea, forecasting the first peak period ahead: the
+    # sharp predictor (ridge floor 1e-7) errs by half the robust one's (10^-4.5) on the
+    # same sea (0.16 against 0.32 of the record's rms measured), and by three times more
+    # once the current has stepped (7.0 against 2.2): why it needs the check.
+    step = 60.0
+    wp, eta = _sea_with_a_current_step(step)
+    horizon, period = kernel_span(wp, 0.0, 1.0, G, DT), round(2.24 / DT)
+    robust, sharp = fit_predictors(eta[:800], horizon, DT, PREDICTOR_SPREAD * wp,
+                                   band(wp, 0.0, G)[1], (ROBUST_FLOOR, SHARP_FLOOR))
+    assert np.all(sharp.ridge <= robust.ridge) and np.min(robust.ridge) >= ROBUST_FLOOR
+
+    def error(P, ends):
+        e = [_estimates(P, eta[:n])[P.back:P.back + period] - eta[n:n + period] for n in ends]
+        return np.sqrt(np.mean(np.square(e))) / np.std(eta)
+
+    same = range(800, round(step / DT) - period)
+    shifted = range(round(step / DT) + 20, round(step / DT) + 200)
+    assert error(sharp, same) <= 0.6 * error(robust, same)
+    assert error(sharp, shifted) >= 2.0 * error(robust, shifted)
+
+
+def test_predictors_of_floors_that_choose_alike_are_one():
+    # A noisy record asks for ridges above both floors at every offset the predictor
+    # forecasts; a floor above every ridge is refused.
+    wp = 2 * np.pi / 2.24
+    eta = np.random.default_rng(2).standard_normal(800)
+    horizon, top = 30, band(wp, 0.0, G)[1]
+    robust, sharp = fit_predictors(eta, horizon, DT, PREDICTOR_SPREAD * wp, top,
+                                   (ROBUST_FLOOR, SHARP_FLOOR))
+    assert np.min(robust.ridge[robust.back:]) > ROBUST_FLOOR
+    np.testing.assert_array_equal(sharp.matrix[sharp.back:], robust.matrix[robust.back:])
+    alike = fit_predictors(eta, horizon, DT, PREDICTOR_SPREAD * wp, top, (1e-2, 1e-2))
+    assert alike[0] is alike[1]
+    np.testing.assert_array_equal(fit_predictor(eta, horizon, DT, PREDICTOR_SPREAD * wp, top,
+                                                SHARP_FLOOR).matrix, sharp.matrix)
+    with pytest.raises(ValueError, match="above the largest ridge"):
+        fit_predictor(eta, horizon, DT, PREDICTOR_SPREAD * wp, top, 1.0)
+
+
+def _checked_window(eta, fit: int, wp: float) -> tuple[ElevationWindow, np.ndarray]:
+    """Return a window given both predictors fitted on eta[:fit], and its sharp weights.
+
+    The weights are those after each sample from eta[fit:] is pushed; no refit.
+    """
+    horizon = kernel_span(wp, 0.0, 1.0, G, DT)
+    robust, sharp = fit_predictors(eta[:fit], horizon, DT, PREDICTOR_SPREAD * wp,
+                                   band(wp, 0.0, G)[1], (ROBUST_FLOOR, SHARP_FLOOR))
+    window = ElevationWindow(latency=0, capacity=1200, fade=20)
+    for value in eta[:fit]:
+        window.push(value)
+    window.set_predictor(robust, sharp=sharp, period=round(2 * np.pi / wp / DT))
+    weights = []
+    for value in eta[fit:]:
+        window.push(value)
+        weights.append(window.sharp_weight)
+    return window, np.array(weights)
+
+
+def test_sharp_predictor_is_used_while_its_forecast_holds():
+    # On its own sea the sharp predictor is taken into use once its forecast errors have
+    # been measured for a peak period, faded in over one, and kept: no chatter. When the
+    # current steps, it is handed back to the robust one within a third of a period
+    # (0.4-0.6 s measured), faded out over a tenth of one.
+    step = 60.0
+    wp, eta = _sea_with_a_current_step(step)
+    _, weights = _checked_window(eta, 800, wp)
+    t = DT * np.arange(800, len(eta))
+    period = 2 * np.pi / wp
+    before = t < step
+    assert np.all(weights[t < 40.0 + period] < 1.0)
+    assert np.all(weights[before & (t >= 40.0 + 3 * period)] == 1.0)
+    assert np.count_nonzero(np.diff(weights[before] > 0.5)) == 1  # taken once, kept
+    after = t[~before][np.argmax(weights[~before] == 0.0)]
+    assert after - step <= period / 3, after
+    steps = np.abs(np.diff(weights))
+    assert np.max(steps) <= 1.0 / (0.1 * period / DT) + 1e-12  # no jump
+    assert np.max(steps[before[1:]]) <= 1.0 / (period / DT) + 1e-12
+
+
+def test_sharp_predictor_is_not_used_on_noise_it_cannot_forecast():
+    # White noise of 1 % of Hs on the sea: the sharp predictor's forecasts are the robust
+    # one's (cross-validation asks for more than both floors) and its weight stays 0.
+    wp, eta = _sea_with_a_current_step(1e3)
+    eta = eta + 0.001 * np.random.default_rng(4).standard_normal(len(eta))
+    window, weights = _checked_window(eta, 800, wp)
+    assert window._checking  # a sharp predictor is given, its last samples' rows differ
+    np.testing.assert_array_equal(weights, 0.0)
+
+
+def test_window_with_a_sharp_predictor_is_the_mixed_predictors_estimate():
+    # Robust and sharp, old and new, cross-faded while the sharp weight moves: the window
+    # is what the mixed predictor (`predictor`) estimates, and the fused products give
+    # the same.
+    wp, eta = _sea_with_a_current_step(1e3)
+    horizon, top, period = kernel_span(wp, 0.0, 1.0, G, DT), band(wp, 0.0, G)[1], 45
+    window = ElevationWindow(latency=2, capacity=1200, fade=20)
+    taps = np.random.default_rng(9).standard_normal((4, 2 * horizon + 1))
+    past = future = horizon
+    weights = []
+    for n, value in enumerate(eta[:960]):
+        window.push(value)
+        if n + 1 >= 800 and (n + 1) % 20 == 0:  # a refit every 20 samples
+            robust, sharp = fit_predictors(eta[:n + 1], horizon, DT, PREDICTOR_SPREAD * wp,
+                                           top, (ROBUST_FLOOR, SHARP_FLOOR))
+            window.set_predictor(robust, sharp=sharp, period=period)
+        if n + 1 <= 800 or n % 3:
+            continue
+        weights.append(window.sharp_weight)
+        P = window.predictor
+        estimates = P.matrix @ window.history(P.matrix.shape[1])[::-1]
+        newest = past + window.latency  # the newest sample's index in the window
+        start = max(0, newest - (P.back - 1))  # the first the predictor estimates
+        expected = np.concatenate([
+            window.history(newest + 1)[:start],
+            estimates[P.back - 1 - newest + np.arange(start, past + future + 1)]])
+        np.testing.assert_allclose(window.window(past, future), expected, rtol=1e-10,
+                                   atol=1e-10 * np.max(np.abs(expected)))
+        np.testing.assert_allclose(window.coefficients(taps, past, future), taps @ expected,
+                                   rtol=1e-10, atol=1e-10 * np.max(np.abs(taps @ expected)))
+    weights = np.array(weights)
+    assert np.any((weights > 0.0) & (weights < 1.0)) and weights[-1] == 1.0, weights

@@ -194,14 +194,11 @@ def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
         request.applymarker(pytest.mark.xfail(
             reason="the time step at 33 steps per period of the peak: heave 2.4-3.0 %",
             strict=False, raises=AssertionError))
-    if peak == 1.2 and latency_periods == 0.0:
-        # The forecast's first second, 0.46-0.80 of a peak period here, at the ridge's
-        # floor: 11.8-15.2 % (Fx) and 9.3-11.9 % (Fz) measured. A floor low enough for it
-        # (10^-7: 6.2 % / 5.4 %, gamma 1, seed 2) leaves the forecast after a change of sea
-        # unbounded (docs/irregular.md, "What limits the forecast at the highest peak").
-        request.applymarker(pytest.mark.xfail(
-            reason="forecast at the highest peak: sway 11.8-15.2 % at latency 0",
-            strict=True, raises=AssertionError))
+    # At latency 0 the error is the forecast's first second (0.46-0.80 of a peak period at
+    # the peak 1.2), which the sharp predictor serves while its forecast holds: measured
+    # 5.4-8.3 % (Fx) and 4.8-6.5 % (Fz) at 1.2, 2.0-2.5 / 2.5-3.3 % at 0.9 and
+    # 1.0-1.8 / 1.2-2.6 % at 0.6; 11.8-15.2 % / 9.3-11.9 % at 1.2 with the robust
+    # predictor alone (docs/irregular.md, "What limits the forecast at the highest peak").
     tp = 2 * math.pi / (peak * math.sqrt(G))
     nrms, ratio = irregular_force_errors(tp, gamma, seed, latency_periods * tp)
     assert np.all(nrms <= (0.10 if latency_periods == 0.0 else 0.02)), nrms
