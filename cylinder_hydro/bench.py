@@ -517,16 +517,19 @@ def _executor_dispatch(context, messages: int, block: int = 250) -> float:
 def node_worker_jobs(repeats: int = 3) -> dict:
     """Wall time (s) of the per-refit worker jobs of an irregular sea, and their budget.
 
-    The 50-tone decomposition of a 20 s window and the elevation predictor's fit (40 s of
-    samples, the horizon of a model tuned to the 2 s peak), each the largest of
-    ``repeats`` runs on this thread. A step waits for neither when each takes less than
-    its budget, the ``build_delay`` of samples that a real-time stream gives it.
+    The 50-tone decomposition of a 20 s window and the elevation predictors' fit (the
+    robust and the sharp one, 40 s of samples, the horizon of a model tuned to the 2 s
+    peak), each the largest of ``repeats`` runs on this thread. A step waits for neither
+    when each takes less than its budget, the ``build_delay`` of samples that a real-time
+    stream gives it.
     """
     from .incident_filter import (
         PREDICTOR_SPREAD,
         PREDICTOR_WINDOW,
+        ROBUST_FLOOR,
+        SHARP_FLOOR,
         band,
-        fit_predictor,
+        fit_predictors,
         kernel_span,
     )
     from .loads import EstimatorConfig
@@ -542,7 +545,8 @@ def node_worker_jobs(repeats: int = 3) -> dict:
         decompose_window(window, dt, 0.0, config.max_components)
 
     def predictor():
-        fit_predictor(eta, horizon, dt, PREDICTOR_SPREAD * wp, band(wp, 0.0, config.gravity)[1])
+        fit_predictors(eta, horizon, dt, PREDICTOR_SPREAD * wp, band(wp, 0.0, config.gravity)[1],
+                       (ROBUST_FLOOR, SHARP_FLOOR))
 
     return {"decomposition_s": float(max(_timeit(decomposition, repeats))),
             "predictor_fit_s": float(max(_timeit(predictor, repeats))),

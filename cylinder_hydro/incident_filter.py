@@ -25,7 +25,11 @@ With a latency of L samples (:class:`ElevationWindow`), the estimate for sample 
 made when sample m + L has arrived; the taps beyond it, F - L of them, and the last
 samples received are filled by a linear predictor of the band-limited elevation fitted
 on the stream (:func:`fit_predictor`, :class:`Predictor`), refitted off the stepping
-path and cross-faded between fits.  At L >= F no prediction
+path and cross-faded between fits.  Each refit fits two (:func:`fit_predictors`): a
+robust one, whose ridge floor bounds the forecast of a sea it was not fitted on, and a
+sharp one, which forecasts a stationary sea about twice as well; the window uses the
+sharp one while its forecast errors, measured as the samples arrive, stay below the
+robust one's (:class:`ForecastCheck`).  At L >= F no prediction
 is needed and the field is the exact linear one up to the kernel design error.
 
 Where it stops working: waves from several directions (the elevation at one point does

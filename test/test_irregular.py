@@ -471,3 +471,35 @@ def test_forecast_after_a_change_of_sea_is_bounded_and_recovers(step_at):
     e = force[late] - linear[late]
     nrms = np.sqrt(np.mean(e**2, axis=0)) / np.std(linear[late], axis=0)
     assert np.all(nrms <= STEP_RECOVERED), nrms
+
+
+@pytest.mark.slow
+def test_sharp_forecast_is_handed_over_when_the_sea_changes():
+    # The sweep's sea at the peak 0.9 (gamma 3.3, seed 2), forecast by the sharp predictor,
+    # the current stepping 0 -> 0.25 m/s at 45 s (encounter frequencies shifted by
+    # 6-12 %). The sharp predictor is handed back to the robust one within a second (0.4 s
+    # after the step measured, the weight 0 at 0.65 s), and the force stays within 1.5
+    # times the linear answer's amplitude (712 / 530 N measured, 711 / 530 N with the
+    # robust predictor alone; handed back on the forecasts up to a period ahead alone,
+    # 1.35 s after the step, the force reached 3.9 / 5.9 times its largest before it,
+    # docs/irregular.md "Two predictors").
+    from cylinder_hydro.demo import linear_answer
+
+    step_at, duration = 45.0, 60.0
+    comps, _ = _sea(2 * math.pi / (0.9 * math.sqrt(G)), 3.3, 2, duration)
+    t = DT * np.arange(round(duration / DT))
+    schedule = ws.CurrentSchedule(((0.0, 0.0), (step_at, 0.25)), linear=False)
+    eta = ws.schedule_elevation(comps, t, schedule)
+    force, weights = [], []
+    with WaveLoadEstimator(EstimatorConfig(time_step=DT, max_components=4)) as est:
+        for value, u in zip(eta, np.asarray(schedule.speed(t), float), strict=True):
+            est.wait_for_workers()
+            force.append(est.step(float(value), float(u)).first_order)
+            weights.append(est._forecast.window.sharp_weight)
+    force, weights = np.array(force), np.array(weights)
+    assert np.all(weights[(t >= step_at - 5.0) & (t < step_at)] == 1.0)
+    assert np.all(weights[(t >= step_at + 1.0) & (t < step_at + 10.0)] == 0.0)
+    linear, _ = linear_answer(comps, schedule, t)
+    after = t >= step_at
+    assert np.all(np.max(np.abs(force[after]), axis=0)
+                  <= 1.5 * np.max(np.abs(linear[after]), axis=0))
