@@ -454,8 +454,8 @@ _CHECK_OFFSETS = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Averaging time of the check's mean-square forecast errors, in peak periods.
 _CHECK_PERIODS = 1.0
 #: The sharp predictor is handed to the robust one once its mean-square forecast error
-#: reaches SHARP_OFF times the robust one's, and taken back once it is below SHARP_ON
-#: times: the gap between them is the hysteresis.
+#: (of the next sample, or summed over the offsets) reaches SHARP_OFF times the robust
+#: one's, and taken back once both are below SHARP_ON times: the gap is the hysteresis.
 SHARP_OFF, SHARP_ON = 1.0, 0.5
 #: Hand-over times (peak periods): to the robust predictor fast, for a sharp one that has
 #: stopped matching the stream may be diverging; back to the sharp one slowly.
@@ -468,24 +468,27 @@ class ForecastCheck:
     After each sample arrives the sharp and the robust predictor in use forecast the
     samples :data:`_CHECK_OFFSETS` ahead; when a sample arrives, the squared errors of
     the forecasts made for it enter running means (exponential, over
-    :data:`_CHECK_PERIODS` peak periods), one per predictor and offset.  The sharp
-    predictor is handed to the robust one when the sum of its means reaches
-    :data:`SHARP_OFF` times the robust one's, and taken back when it falls below
-    :data:`SHARP_ON` times, once it has scored an averaging time of samples; the weight
-    moves linearly to its target, over
-    :data:`_TO_ROBUST` or :data:`_TO_SHARP` peak periods.  Both are scored on the same
+    :data:`_CHECK_PERIODS` peak periods), one per predictor and offset.  Of the two ratios
+    sharp / robust, of the next sample's means and of the sums over the offsets, the
+    larger decides: the sharp predictor is handed to the robust one once it reaches
+    :data:`SHARP_OFF`, and taken back once it is below :data:`SHARP_ON` (after an
+    averaging time of samples scored); the weight moves linearly to its target, over
+    :data:`_TO_ROBUST` or :data:`_TO_SHARP` peak periods.  The next sample's error is
+    the first to show a sea the sharp fit does not hold; the sum weighs the forecast up
+    to a period ahead, where the kernels need it.  Both predictors are scored on the same
     samples, so what neither can forecast (measurement noise, content outside the band)
     adds to both alike and only the difference the fits make decides.
 
-    The forecasts come from ``rows`` (:meth:`set_rows`): the predictors' rows at the
-    offsets, a block per predictor in use.
+    The forecasts come from the predictors' rows at the offsets
+    (:meth:`set_predictors`), one product with the newest samples per sample.
     """
 
     def __init__(self):
         self.weight = 0.0  # of the sharp predictor, 0 .. 1
         self.sharp = False  # the weight's target
         self._offsets = np.ones(len(_CHECK_OFFSETS), int)
-        self._ring = np.full((2, len(_CHECK_OFFSETS), 2), np.nan)  # [sample % len, offset, which]
+        # Forecasts by the sample they are for: [sample % len, offset, (sharp, robust)].
+        self._ring = np.full((2, len(_CHECK_OFFSETS), 2), np.nan)
         self._mse = np.zeros((len(_CHECK_OFFSETS), 2))  # [offset, (sharp, robust)]
         self._scored = 0  # samples scored
         self._alpha = 1.0
