@@ -486,15 +486,18 @@ class ForecastCheck:
     def __init__(self):
         self.weight = 0.0  # of the sharp predictor, 0 .. 1
         self.sharp = False  # the weight's target
-        self._offsets = np.ones(len(_CHECK_OFFSETS), int)
-        # Forecasts by the sample they are for: [sample % len, offset, (sharp, robust)].
-        self._ring = np.full((2, len(_CHECK_OFFSETS), 2), np.nan)
-        self._mse = np.zeros((len(_CHECK_OFFSETS), 2))  # [offset, (sharp, robust)]
+        k = len(_CHECK_OFFSETS)
+        # Forecasts by the sample they are for: [sample % len, (sharp, robust), offset];
+        # NaN where none was made (scored as no change).
+        self._ring = np.full((2, 2, k), np.nan)
+        self._at = np.zeros((2, 2 * k), int)  # [n % len]: where sample n's forecasts go
+        self._mse = np.zeros((2, k))  # [(sharp, robust), offset]
         self._scored = 0  # samples scored
         self._alpha = 1.0
         self._steps = (1.0, 1.0)  # the weight's change per sample, to robust and to sharp
         self._window = 1  # samples scored before a decision
-        self._rows: np.ndarray | None = None
+        self._rows: np.ndarray | None = None  # on the newest samples, oldest first
+        self._blocks = 1  # pairs of predictors in the rows
 
     def set_predictors(self, predictors: list[Predictor], period: int) -> None:
         """Forecast with ``predictors`` from now on, on the scale of the peak ``period``.
@@ -505,15 +508,21 @@ class ForecastCheck:
         """
         period = max(1, int(period))
         horizon = max(1, min(P.horizon for P in predictors))
-        self._offsets = np.clip(np.round(np.array(_CHECK_OFFSETS) * period).astype(int),
-                                1, horizon)
-        if len(self._ring) <= self._offsets.max():  # forecasts pending are dropped
-            self._ring = np.full((2 * self._offsets.max(), len(_CHECK_OFFSETS), 2), np.nan)
-        k = len(_CHECK_OFFSETS)
-        rows = np.zeros((k * len(predictors), max(P.matrix.shape[1] for P in predictors)))
+        offsets = np.clip(np.round(np.array(_CHECK_OFFSETS) * period).astype(int), 1, horizon)
+        k = len(offsets)
+        if len(self._ring) <= offsets.max():  # forecasts pending are dropped
+            self._ring = np.full((2 * offsets.max(), 2, k), np.nan)
+        n_ring = len(self._ring)
+        # Flat indices in the ring of the forecasts made after sample r (r = n % len): the
+        # sharp ones, then the robust ones, for samples r + offsets.
+        row = (np.arange(n_ring)[:, None] + offsets[None, :]) % n_ring
+        self._at = np.hstack([row * 2 * k + np.arange(k), row * 2 * k + k + np.arange(k)])
+        taps = max(P.matrix.shape[1] for P in predictors)
+        rows = np.zeros((k * len(predictors), taps))
         for i, P in enumerate(predictors):
-            rows[i * k:(i + 1) * k, :P.matrix.shape[1]] = P.matrix[P.back - 1 + self._offsets]
-        self._rows = rows
+            rows[i * k:(i + 1) * k, :P.matrix.shape[1]] = P.matrix[P.back - 1 + offsets]
+        self._rows = np.ascontiguousarray(rows[:, ::-1])  # oldest sample first
+        self._blocks = len(predictors) // 2
         self._alpha = 1.0 / max(1.0, _CHECK_PERIODS * period)
         self._steps = (1.0 / max(1.0, _TO_ROBUST * period),
                        1.0 / max(1.0, _TO_SHARP * period))
@@ -526,21 +535,22 @@ class ForecastCheck:
     def push(self, eta: float, n: int, recent: np.ndarray, fade: float) -> float:
         """Score sample n (eta, m), decide, forecast from it; return the sharp weight.
 
-        ``recent`` holds the newest samples, newest first (at least the rows' taps);
+        ``recent`` holds the newest samples, oldest first (at least the rows' taps);
         ``fade`` is the cross-fade's progress, the weight of the first two blocks.
         """
         ring, mse = self._ring, self._mse
         slot = n % len(ring)
-        made = ring[slot]
-        valid = ~np.isnan(made)
-        if valid.any():
-            error = np.where(valid, (eta - made) ** 2, mse)
-            mse += self._alpha * (error - mse)
-            self._scored += 1
+        error = ring[slot] - eta
+        error *= error
+        error -= mse
+        np.copyto(error, 0.0, where=np.isnan(error))
+        error *= self._alpha
+        mse += error
         ring[slot] = np.nan
-        if self._scored >= self._window:
-            sharp, robust = mse.sum(axis=0)
-            worst = max(mse[0, 0] / max(mse[0, 1], 1e-300), sharp / max(robust, 1e-300))
+        self._scored += 1
+        if self._scored > self._window:
+            sums = mse.sum(axis=1)
+            worst = max(mse[0, 0] / max(mse[1, 0], 1e-300), sums[0] / max(sums[1], 1e-300))
             if self.sharp and worst >= SHARP_OFF:
                 self.sharp = False
             elif not self.sharp and worst < SHARP_ON:
@@ -549,11 +559,10 @@ class ForecastCheck:
             self.weight = min(1.0, self.weight + self._steps[1])
         else:
             self.weight = max(0.0, self.weight - self._steps[0])
-        k = len(self._offsets)
-        forecast = self._rows @ recent[:self._rows.shape[1]]
-        if len(forecast) > 2 * k:
-            forecast = fade * forecast[:2 * k] + (1.0 - fade) * forecast[2 * k:]
-        ring[(n + self._offsets) % len(ring), np.arange(k)] = forecast.reshape(2, k).T
+        forecast = np.dot(self._rows, recent[len(recent) - self._rows.shape[1]:])
+        if self._blocks > 1:
+            forecast = np.dot((fade, 1.0 - fade), forecast.reshape(2, -1))
+        ring.put(self._at[slot], forecast)
         return self.weight
 
 
@@ -612,7 +621,7 @@ class ElevationWindow:
         if self._fading < self.fade:
             self._fading += 1
         if self._checking:
-            self.check.push(eta, self.count - 1, self._buffer[self._end - 1::-1],
+            self.check.push(eta, self.count - 1, self._buffer[:self._end],
                             self._fading / self.fade)
 
     def history(self, n: int) -> np.ndarray:
