@@ -230,16 +230,6 @@ def _past_the_start(outputs):
     return [o for o in _scored(outputs) if o.time >= end]
 
 
-# At latency 0 the forecast leaves a slow sway force (below 0.3 of the peak) of -0.03 N/m
-# mean, 0.10 N/m rms, 1.5e-4 and 5e-4 of the force's rms (the fixed body's, against the
-# reference; 0.0003 and 0.023 N/m at one peak period): the centring's spring, 20 N/m^2
-# at zero frequency, turns it into a slow sway of -0.3 to -1.6 mm (docs/irregular.md).
-_SLOW_FORECAST = pytest.mark.xfail(
-    strict=True, raises=AssertionError,
-    reason="free sway 13.4 % scored whole at latency 0 (limit 10 %): a slow offset of"
-           " -0.3 to -1.6 mm from the forecast's slow sway force; 7.7 % in the wave band")
-
-
 FREE_TP = 2.24  # s: the free body's sea
 
 
@@ -256,12 +246,13 @@ def _free_body_motion(latency):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("latency", [pytest.param(0.0, marks=_SLOW_FORECAST), 2.24])
+@pytest.mark.parametrize("latency", [0.0, 2.24])
 def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
     # The whole motion, the sway's slow content (a mode no RAO holds) included, from the
     # end of the start centring's fade on: 51 s of the 100 s record, four models in turn.
-    # Measured, sway / heave: 13.4 % / 7.0 % at latency 0, 1.14 % / 1.85 % at 2.24 s
-    # (max/rms 3.4 / 3.3).
+    # Measured, sway / heave: 5.6 % / 3.2 % at latency 0 (max/rms 2.7 / 2.9; 13.4 % /
+    # 7.0 % with the robust predictor alone, whose forecast left a slow sway force),
+    # 1.14 % / 1.85 % at 2.24 s (max/rms 3.4 / 3.3).
     t, motion, reference = _free_body_motion(latency)
     nrms, ratio = _errors(motion, reference)
     assert np.all(nrms <= (0.10 if latency == 0.0 else 0.02)), nrms
@@ -271,7 +262,7 @@ def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
 @pytest.mark.slow
 def test_irregular_sea_free_body_wave_band_motion_at_latency_0():
     # The same run as the whole motion's at latency 0, less the error's content below 0.3
-    # of the peak (the forecast's slow sway): measured 7.7 % / 6.9 %, max/rms 2.8 / 2.4.
+    # of the peak (the forecast's slow sway): measured 2.6 % / 3.2 %, max/rms 2.9 / 2.9.
     t, motion, reference = _free_body_motion(0.0)
     error = motion - reference
     error[:, 0] = _without_low_frequencies(error[:, [0]], t, 0.3 * 2 * math.pi / FREE_TP)[:, 0]
