@@ -196,14 +196,11 @@ def test_irregular_sea_sweep(gamma, peak, seed, latency_periods, request):
         request.applymarker(pytest.mark.xfail(
             reason="a model tuned 18 % below the peak, one BEM step per sample: heave "
                    "max / rms 4.9", strict=True, raises=AssertionError))
-    if peak == 1.2 and latency_periods == 0.0:
-        # The forecast's first second, 0.46-0.80 of a peak period here, at the ridge's
-        # floor: 11.8-15.2 % (Fx) and 9.3-11.9 % (Fz) measured. A floor low enough for it
-        # (10^-7: 6.2 % / 5.4 %, gamma 1, seed 2) leaves the forecast after a change of sea
-        # unbounded (docs/irregular.md, "What limits the forecast at the highest peak").
-        request.applymarker(pytest.mark.xfail(
-            reason="forecast at the highest peak: sway 11.8-15.2 % at latency 0",
-            strict=True, raises=AssertionError))
+    # At latency 0 the error is the forecast's first second (0.46-0.80 of a peak period at
+    # the peak 1.2), which the sharp predictor serves while its forecast holds: measured
+    # 5.4-8.3 % (Fx) and 4.8-6.5 % (Fz) at 1.2, 2.0-2.5 / 2.5-3.3 % at 0.9 and
+    # 1.0-1.8 / 1.2-2.6 % at 0.6; 11.8-15.2 % / 9.3-11.9 % at 1.2 with the robust
+    # predictor alone (docs/irregular.md, "What limits the forecast at the highest peak").
     tp = 2 * math.pi / (peak * math.sqrt(G))
     nrms, ratio = irregular_force_errors(tp, gamma, seed, latency_periods * tp)
     assert np.all(nrms <= (0.10 if latency_periods == 0.0 else 0.02)), nrms
@@ -235,16 +232,6 @@ def _past_the_start(outputs):
     return [o for o in _scored(outputs) if o.time >= end]
 
 
-# At latency 0 the forecast leaves a slow sway force (below 0.3 of the peak) of -0.03 N/m
-# mean, 0.10 N/m rms, 1.5e-4 and 5e-4 of the force's rms (the fixed body's, against the
-# reference; 0.0003 and 0.023 N/m at one peak period): the centring's spring, 20 N/m^2
-# at zero frequency, turns it into a slow sway of -0.3 to -1.6 mm (docs/irregular.md).
-_SLOW_FORECAST = pytest.mark.xfail(
-    strict=True, raises=AssertionError,
-    reason="free sway 13.4 % scored whole at latency 0 (limit 10 %): a slow offset of"
-           " -0.3 to -1.6 mm from the forecast's slow sway force; 7.7 % in the wave band")
-
-
 FREE_TP = 2.24  # s: the free body's sea
 
 
@@ -261,12 +248,13 @@ def _free_body_motion(latency):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("latency", [pytest.param(0.0, marks=_SLOW_FORECAST), 2.24])
+@pytest.mark.parametrize("latency", [0.0, 2.24])
 def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
     # The whole motion, the sway's slow content (a mode no RAO holds) included, from the
     # end of the start centring's fade on: 51 s of the 100 s record, four models in turn.
-    # Measured, sway / heave: 13.4 % / 7.0 % at latency 0, 1.14 % / 1.85 % at 2.24 s
-    # (max/rms 3.4 / 3.3).
+    # Measured, sway / heave: 5.6 % / 3.2 % at latency 0 (max/rms 2.7 / 2.9; 13.4 % /
+    # 7.0 % with the robust predictor alone, whose forecast left a slow sway force),
+    # 1.14 % / 1.85 % at 2.24 s (max/rms 3.4 / 3.3).
     t, motion, reference = _free_body_motion(latency)
     nrms, ratio = _errors(motion, reference)
     assert np.all(nrms <= (0.10 if latency == 0.0 else 0.02)), nrms
@@ -276,7 +264,7 @@ def test_irregular_sea_free_body_motion_matches_the_superposed_raos(latency):
 @pytest.mark.slow
 def test_irregular_sea_free_body_wave_band_motion_at_latency_0():
     # The same run as the whole motion's at latency 0, less the error's content below 0.3
-    # of the peak (the forecast's slow sway): measured 7.7 % / 6.9 %, max/rms 2.8 / 2.4.
+    # of the peak (the forecast's slow sway): measured 2.6 % / 3.2 %, max/rms 2.9 / 2.9.
     t, motion, reference = _free_body_motion(0.0)
     error = motion - reference
     error[:, 0] = _without_low_frequencies(error[:, [0]], t, 0.3 * 2 * math.pi / FREE_TP)[:, 0]
@@ -476,3 +464,35 @@ def test_forecast_after_a_change_of_sea_is_bounded_and_recovers(step_at):
     e = force[late] - linear[late]
     nrms = np.sqrt(np.mean(e**2, axis=0)) / np.std(linear[late], axis=0)
     assert np.all(nrms <= STEP_RECOVERED), nrms
+
+
+@pytest.mark.slow
+def test_sharp_forecast_is_handed_over_when_the_sea_changes():
+    # The sweep's sea at the peak 0.9 (gamma 3.3, seed 2), forecast by the sharp predictor,
+    # the current stepping 0 -> 0.25 m/s at 45 s (encounter frequencies shifted by
+    # 6-12 %). The sharp predictor is handed back to the robust one within a second (0.4 s
+    # after the step measured, the weight 0 at 0.65 s), and the force stays within 1.5
+    # times the linear answer's amplitude (712 / 530 N measured, 711 / 530 N with the
+    # robust predictor alone; handed back on the forecasts up to a period ahead alone,
+    # 1.35 s after the step, the force reached 3.9 / 5.9 times its largest before it,
+    # docs/irregular.md "Two predictors").
+    from cylinder_hydro.demo import linear_answer
+
+    step_at, duration = 45.0, 60.0
+    comps, _ = _sea(2 * math.pi / (0.9 * math.sqrt(G)), 3.3, 2, duration)
+    t = DT * np.arange(round(duration / DT))
+    schedule = ws.CurrentSchedule(((0.0, 0.0), (step_at, 0.25)), linear=False)
+    eta = ws.schedule_elevation(comps, t, schedule)
+    force, weights = [], []
+    with WaveLoadEstimator(EstimatorConfig(time_step=DT, max_components=4)) as est:
+        for value, u in zip(eta, np.asarray(schedule.speed(t), float), strict=True):
+            est.wait_for_workers()
+            force.append(est.step(float(value), float(u)).first_order)
+            weights.append(est._forecast.window.sharp_weight)
+    force, weights = np.array(force), np.array(weights)
+    assert np.all(weights[(t >= step_at - 5.0) & (t < step_at)] == 1.0)
+    assert np.all(weights[(t >= step_at + 1.0) & (t < step_at + 10.0)] == 0.0)
+    linear, _ = linear_answer(comps, schedule, t)
+    after = t >= step_at
+    assert np.all(np.max(np.abs(force[after]), axis=0)
+                  <= 1.5 * np.max(np.abs(linear[after]), axis=0))
