@@ -109,8 +109,6 @@ def node_drift(U: float, body: str, comps, latency: float) -> np.ndarray:
 
 #: A latency beyond the kernels' future span in this current (9.2 s): nothing forecast.
 NO_FORECAST = 10.0
-#: Measured node / expected Fx where it misses the 5 % (docs/irregular.md).
-MISSES = {(0.1, "free", 0.0): "0.925: the forecast; 0.990 at a latency of 10 s"}
 
 
 @pytest.mark.slow
@@ -118,13 +116,11 @@ MISSES = {(0.1, "free", 0.0): "0.925: the forecast; 0.990 at a latency of 10 s"}
     (0.1, "fixed", 0.0), (0.1, "fixed", NO_FORECAST), (0.05, "fixed", 0.0),
     (0.05, "fixed", NO_FORECAST), (-0.1, "fixed", 0.0), (-0.1, "fixed", NO_FORECAST),
     (0.1, "free", 0.0), (0.1, "free", NO_FORECAST)])
-def test_irregular_sea_mean_drift_in_current_is_the_sum_over_components(fn, body, latency,
-                                                                        request):
+def test_irregular_sea_mean_drift_in_current_is_the_sum_over_components(fn, body, latency):
     # The node's horizontal drift within 5 % of sum_k a_k^2 D(w0_k, U); the vertical mean
-    # force is not asserted (the default grid's waterline, docs/irregular.md).
-    if (fn, body, latency) in MISSES:
-        request.applymarker(pytest.mark.xfail(reason=f"measured {MISSES[fn, body, latency]}",
-                                              strict=True, raises=AssertionError))
+    # force is not asserted (the default grid's waterline, docs/irregular.md). The free
+    # body at latency 0: 0.983 of the sum with the two predictors (0.958 with the robust
+    # one alone, 0.925 before the node's zones for the longer waves).
     U = fn * math.sqrt(G * R)
     comps = sea_in_current(U)
     w0, mean = offline_drift(fn, body)
