@@ -120,7 +120,7 @@ def test_irregular_sea_mean_drift_in_current_is_the_sum_over_components(fn, body
     # The node's horizontal drift within 5 % of sum_k a_k^2 D(w0_k, U); the vertical mean
     # force is not asserted (the default grid's waterline, docs/irregular.md). The free
     # body at latency 0: 0.983 of the sum with the two predictors (0.958 with the robust
-    # one alone, 0.925 before the node's zones for the longer waves).
+    # one alone; docs/irregular.md).
     U = fn * math.sqrt(G * R)
     comps = sea_in_current(U)
     w0, mean = offline_drift(fn, body)
