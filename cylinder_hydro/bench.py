@@ -173,7 +173,8 @@ def long_run(scale: float = 1.0, steps: int = LONG_RUN_STEPS) -> dict:
 #: EstimatorConfig (20 Hz, identified wave, drift on, default grid); steps after
 #: warm-up, then timed. Latency 2 s is one peak period. The regular wave's encounter
 #: frequency, 3.33 rad/s, is 37.7 samples per period: its models take 2 BEM steps per
-#: sample at the default min_steps_per_period (40), 1 in the cases at 8, beside them.
+#: sample at the default min_steps_per_period (40), 1 in the cases at 8, beside them; the
+#: 50-tone sea's models too, as most of them are tuned near its peak.
 NODE_CASES = (
     ("fixed regular", {"body": "fixed"}),
     ("fixed regular, 1 BEM step per sample", {"body": "fixed", "min_steps_per_period": 8.0}),
@@ -182,6 +183,9 @@ NODE_CASES = (
     ("fixed JONSWAP 6 tones", {"body": "fixed", "max_components": 6}),
     ("fixed regular, refit every sample", {"body": "fixed", "identification_interval": 0.05}),
     ("fixed irregular 50 tones", {"body": "fixed", "max_components": 50}),
+    ("fixed irregular 50 tones, 1 BEM step per sample", {"body": "fixed",
+                                                         "max_components": 50,
+                                                         "min_steps_per_period": 8.0}),
     ("fixed irregular 50 tones, latency Tp", {"body": "fixed", "max_components": 50,
                                               "latency": 2.0}),
     ("free irregular 50 tones", {"body": "free", "max_components": 50}),
