@@ -537,6 +537,27 @@ def _executor(context, kind: str):
     return EventsExecutor(context=context)
 
 
+def _loopback(context, executor, name: str, callback, depth: int):
+    """Make a node in ``context`` subscribed to its own Float64 topic ``name`` on ``executor``.
+
+    Keep-all to ``depth`` both ways; returns (node, publisher) once the publisher sees
+    the subscription (or after 10 s).
+    """
+    import rclpy
+    from rclpy.qos import HistoryPolicy, QoSProfile
+    from std_msgs.msg import Float64
+
+    node = rclpy.create_node(name, context=context)
+    qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=depth)
+    node.create_subscription(Float64, name, callback, qos)
+    pub = node.create_publisher(Float64, name, qos)
+    executor.add_node(node)
+    deadline = time.monotonic() + 10.0
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    return node, pub
+
+
 def _executor_dispatch(context, messages: int, kind: str = "single",
                        block: int = 250) -> float | None:
     """Time (s) per message an rclpy executor takes to hand queued Float64s to an empty callback.
@@ -548,27 +569,19 @@ def _executor_dispatch(context, messages: int, kind: str = "single",
     the callback does. ``kind`` is the executor (:func:`_executor`); None without it, NaN
     when not every message reached the callback within a minute.
     """
-    import rclpy
-    from rclpy.qos import HistoryPolicy, QoSProfile
     from std_msgs.msg import Float64
 
     executor = _executor(context, kind)
     if executor is None:
         return None
-    node = rclpy.create_node("bench_dispatch", context=context)
+    taken, node = [0], None
+
+    def callback(_msg):
+        taken[0] += 1
+
     try:
-        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=block)
-        taken = [0]
-
-        def callback(_msg):
-            taken[0] += 1
-
-        node.create_subscription(Float64, "bench_dispatch", callback, qos)
-        pub = node.create_publisher(Float64, "bench_dispatch", qos)
-        executor.add_node(node)
-        deadline = time.monotonic() + 10.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
+        node, pub = _loopback(context, executor, "bench_dispatch", callback, block)
+        deadline = time.monotonic()
         out, msg = [], Float64(data=0.0)
         for _ in range(max(1, messages // block)):
             start = taken[0]
@@ -584,7 +597,8 @@ def _executor_dispatch(context, messages: int, kind: str = "single",
         return float(np.median(out))
     finally:
         executor.shutdown()
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
 
 
 def _events_message_info(context) -> bool | None:
@@ -593,24 +607,16 @@ def _events_message_info(context) -> bool | None:
     None without that executor. rclpy 7.1.6 (Jazzy) raises SystemError from
     ``spin_once`` instead.
     """
-    import rclpy
-    from rclpy.qos import HistoryPolicy, QoSProfile
     from std_msgs.msg import Float64
 
     executor = _executor(context, "events")
     if executor is None:
         return None
-    node = rclpy.create_node("bench_message_info", context=context)
+    seen, node = [], None
     try:
-        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1)
-        seen = []
-        node.create_subscription(Float64, "bench_message_info",
-                                 lambda _msg, info: seen.append(info), qos)
-        pub = node.create_publisher(Float64, "bench_message_info", qos)
-        executor.add_node(node)
+        node, pub = _loopback(context, executor, "bench_message_info",
+                              lambda _msg, info: seen.append(info), 1)
         deadline = time.monotonic() + 10.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
         pub.publish(Float64(data=0.0))
         while not seen and time.monotonic() < deadline:
             try:
@@ -620,7 +626,8 @@ def _events_message_info(context) -> bool | None:
         return bool(seen) and "publication_sequence_number" in seen[0]
     finally:
         executor.shutdown()
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
 
 
 def node_worker_jobs(repeats: int = 3) -> dict:

@@ -113,26 +113,36 @@ def test_node_publishes_the_estimators_wrench_for_every_ready_sample(context):
     assert float(values['latency (ms)']) >= 0.0 and values['ready'] == 'True'
 
 
-def test_a_step_longer_than_the_sample_period_is_reported_and_every_sample_answered(context):
-    # The estimator's step reports its wall time; here steps 100-299 report 1.6 sample
-    # periods (the scheduler of a loaded machine), the others 0.2 (whatever the machine's
-    # load): each long one is counted, a WARN says so once a second of samples, and no
-    # sample goes unanswered.
+def _run_with_diagnostics(context, samples, rewrite):
+    """Run the node through ``samples`` samples, its estimator's diagnostics rewritten.
+
+    ``rewrite(k, diagnostics)`` returns what sample k (from 0) reports instead. Returns
+    (node, probe, the estimator's own outputs).
+    """
     executor = SingleThreadedExecutor(context=context)
     node = _node(context, executor)
     step, calls = node.estimator.step, []
 
-    def slow(*args, **kwargs):
+    def rewritten(*args, **kwargs):
         out = step(*args, **kwargs)
         calls.append(out)
-        wall = 1.6 * DT if 100 <= len(calls) < 300 else 0.2 * DT
-        return out._replace(diagnostics=out.diagnostics._replace(latency=wall))
+        return out._replace(diagnostics=rewrite(len(calls) - 1, out.diagnostics))
 
-    node.estimator.step = slow
+    node.estimator.step = rewritten
     probe = _Probe(context, executor)
     probe.connect()
-    probe.send(400)
+    probe.send(samples)
     node.destroy_node()
+    return node, probe, calls
+
+
+def test_a_step_longer_than_the_sample_period_is_reported_and_every_sample_answered(context):
+    # The estimator's step reports its wall time; here steps 99-298 report 1.6 sample
+    # periods (the scheduler of a loaded machine), the others 0.2 (whatever the machine's
+    # load): each long one is counted, a WARN says so once a second of samples, and no
+    # sample goes unanswered.
+    node, probe, _ = _run_with_diagnostics(context, 400, lambda k, d: d._replace(
+        latency=1.6 * DT if 99 <= k < 299 else 0.2 * DT))
     assert probe.answers == 400 and node.overruns == 200
     warned = [d.status[0] for d in probe.diagnostics
               if 'step longer than the sample period' in d.status[0].message]
@@ -148,24 +158,12 @@ def test_a_standing_warning_is_published_as_it_changes_and_once_a_second(context
     # Samples 300-499 carry a warning that stands ("stands"), sample 400 an event beside it:
     # the warning is published when it appears, at the event and when the event is gone,
     # then once a second with the rest, and its clearing at once; not at every sample.
-    executor = SingleThreadedExecutor(context=context)
-    node = _node(context, executor)
-    step, calls = node.estimator.step, []
-
-    def warned(*args, **kwargs):
-        out = step(*args, **kwargs)
-        k = len(calls)
-        calls.append(out)
+    def warned(k, d):
         warnings = ('stands', 'event') if k == 400 else ('stands',) if 300 <= k < 500 else ()
         # A wall time well within the sample period, whatever the machine's load.
-        return out._replace(diagnostics=out.diagnostics._replace(warnings=warnings,
-                                                                 latency=0.2 * DT))
+        return d._replace(warnings=warnings, latency=0.2 * DT)
 
-    node.estimator.step = warned
-    probe = _Probe(context, executor)
-    probe.connect()
-    probe.send(520)
-    node.destroy_node()
+    _, probe, calls = _run_with_diagnostics(context, 520, warned)
     assert all(out.diagnostics.ready for out in calls[280:])
     every = round(1.0 / DT)
     by_sample = {}  # sample index -> status, by the node's sample count at it
