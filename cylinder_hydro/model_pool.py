@@ -32,14 +32,12 @@ output (:meth:`blend_weight`), after which it becomes the active one. A pending 
 runs to the end of its blend, but for two cases: a target that returns to the active
 model's current drops it, and one of another current that is *settled* (the filtered
 current has reached the measured one and stayed: after a step, not during a ramp or in
-noise)
-replaces it while it still warms up, not yet blended in: the target's build starts then,
-and its model takes the pending slot once ready. A step of the current is so taken by
-the model of the current it steps to, the filtered current's way there left behind,
-instead of one switch after the other. A new pending
-slot takes the target's model if it is ready, else the ready model of the same tuning
-nearest to the target and nearer than the active one, so a ramp is followed in steps
-rather than never.
+noise) replaces it while it still warms up, not yet blended in: the target's build
+starts then, and its model takes the pending slot once ready. A step of the current is
+so taken by the model of the current it steps to, the filtered current's way there left
+behind, instead of one switch after the other. A new pending slot takes the target's
+model if it is ready, else the ready model of the same tuning nearest to the target and
+nearer than the active one, so a ramp is followed in steps rather than never.
 """
 
 from __future__ import annotations
@@ -299,9 +297,10 @@ class ModelPool:
         warnings : list of str
             Gets a message when no model exists for the target.
         settled : bool
-            Whether the current of the target has stopped moving (the filtered current
-            within the resolution of the measured one): a pending slot of another
-            current, still warming up, then gives way to the target's model.
+            Whether the current of the target has stopped moving
+            (:meth:`~cylinder_hydro.input_gate.InputGate.current_settled`): a pending
+            slot of another current, still warming up, then gives way to the target's
+            model.
         """
         if target in self.failed:
             warnings.append(f"no model for U = {target[0]} m/s: {self.failed[target]}")
